@@ -1,0 +1,86 @@
+cmake_minimum_required(VERSION 3.25)
+project(liebeam VERSION 0.1.0 DESCRIPTION "Geometrically exact beams and strings on SE(3)" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LIEBEAM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(LIEBEAM_BUILD_BENCH "Build the Google Benchmark binaries" ON)
+option(LIEBEAM_BUILD_CLI "Build the liebeam command-line tool" ON)
+
+include(GNUInstallDirs)
+
+# Dependencies: Debian packages only, nothing downloaded.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)   # libeigen3-dev
+find_package(Ceres 2.1 REQUIRED)              # libceres-dev
+find_package(tomlplusplus 3 REQUIRED)         # libtomlplusplus-dev
+
+set(LIEBEAM_WARNINGS -Wall -Wextra -Wpedantic)
+
+# ---------------------------------------------------------------- library
+file(GLOB LIEBEAM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
+file(GLOB LIEBEAM_INTEGRATOR_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/integrators/*.cpp)
+add_library(liebeam ${LIEBEAM_CORE_SOURCES} ${LIEBEAM_INTEGRATOR_SOURCES})
+add_library(liebeam::liebeam ALIAS liebeam)
+target_include_directories(liebeam
+  PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${PROJECT_SOURCE_DIR})
+target_link_libraries(liebeam
+  PUBLIC Eigen3::Eigen Ceres::ceres
+  PRIVATE tomlplusplus::tomlplusplus)
+target_compile_features(liebeam PUBLIC cxx_std_20)
+target_compile_options(liebeam PRIVATE ${LIEBEAM_WARNINGS})
+set_target_properties(liebeam PROPERTIES POSITION_INDEPENDENT_CODE ON
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in
+               ${PROJECT_BINARY_DIR}/include/liebeam/version.hpp @ONLY)
+
+# ---------------------------------------------------------------- CLI
+if(LIEBEAM_BUILD_CLI)
+  find_package(CLI11 2 REQUIRED)              # libcli11-dev
+  file(GLOB LIEBEAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
+  add_executable(liebeam_cli ${LIEBEAM_CLI_SOURCES})
+  set_target_properties(liebeam_cli PROPERTIES OUTPUT_NAME liebeam)
+  target_include_directories(liebeam_cli PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(liebeam_cli PRIVATE liebeam::liebeam CLI11::CLI11 tomlplusplus::tomlplusplus)
+  target_compile_options(liebeam_cli PRIVATE ${LIEBEAM_WARNINGS})
+  install(TARGETS liebeam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+
+# ---------------------------------------------------------------- install + package config
+include(CMakePackageConfigHelpers)
+install(TARGETS liebeam EXPORT liebeamTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/liebeam DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_BINARY_DIR}/include/liebeam/version.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/liebeam)
+install(EXPORT liebeamTargets NAMESPACE liebeam::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/liebeam)
+configure_package_config_file(cmake/liebeamConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/liebeamConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/liebeam)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/liebeamConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/liebeamConfig.cmake
+              ${PROJECT_BINARY_DIR}/liebeamConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/liebeam)
+
+# ---------------------------------------------------------------- tests, benchmarks
+if(LIEBEAM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(LIEBEAM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,57 @@
+#pragma once
+/// @file config.hpp
+/// Simulation configuration: TOML file (+ --set overrides) → model, initial
+/// conditions, integrator options, duration, output options.
+/// The keys are part of the interface; README.md lists them.
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "liebeam/beam_model.hpp"
+#include "liebeam/integrator.hpp"
+
+namespace liebeam {
+
+/// Where and how often results are written.
+struct OutputOptions {
+  std::string dir = "out";  ///< output folder (created if missing)
+  long every = 1;           ///< write a CSV row every `every` steps (≥ 1)
+};
+
+/// A whole simulation, as read from a config file.
+struct SimulationConfig {
+  BeamModel model;
+  InitialConditions initial;
+  IntegratorOptions integrator;
+  double duration = 0;  ///< simulated time [s] (> 0)
+  OutputOptions output;
+};
+
+/// Bad configuration: unknown key, wrong type, impossible value. what() is
+/// one line naming the key, and the file and line where known:
+/// "flying.toml:3:1: beam.length = -1 violates length > 0".
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Parses TOML text. `source` names it in messages (a path, "<example>").
+/// `overrides` are "key.path=value" strings (TOML value syntax; bare words
+/// are taken as strings) applied on top of the text before validation.
+SimulationConfig parse_config(std::string_view toml_text, const std::string& source,
+                              const std::vector<std::string>& overrides = {});
+
+/// Reads and parses a file.
+SimulationConfig load_config(const std::string& path,
+                             const std::vector<std::string>& overrides = {});
+
+/// Built-in example configs (TOML text), runnable as printed.
+std::vector<std::string> example_names();
+/// Throws ConfigError for an unknown name (listing the known ones).
+std::string example_config(const std::string& name);
+/// The built-in default run of `liebeam simulate` with no config.
+inline constexpr const char* kDefaultExample = "flying-beam";
+
+}  // namespace liebeam

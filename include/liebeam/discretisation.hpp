@@ -1,0 +1,92 @@
+#pragma once
+/// @file discretisation.hpp
+/// Space discretisation of the beam on SE(3) [DESIGN.md §2; Demoures 2015]:
+/// <pre>
+///   discrete velocity  ξ_a^j = τ⁻¹((g_a^j)⁻¹ g_a^{j+1}) / Δt
+///   discrete strain    η_e^j = τ⁻¹((g_e^j)⁻¹ g_{e+1}^j) / ℓ_e,   e = 0..N−1
+///   reference strain   η0_e  = τ⁻¹(G_e⁻¹ G_{e+1}) / ℓ_e   (stress-free shape)
+///   kinetic            K = Σ_a m_a ½ ξ_aᵀ 𝕁 ξ_a,   m_a = ½(ℓ_{a−1} + ℓ_a)
+///   stored             V = Σ_e ℓ_e ½ (η_e − η0_e)ᵀ ℂ (η_e − η0_e)
+///   stress             λ_e = ℂ (η_e − η0_e)
+/// </pre>
+/// With the exponential map, a piecewise-constant strain is exact; with
+/// Cayley it is second-order accurate in ℓ_e. The discretisation depends on
+/// the retraction through τ⁻¹, hence the Map template parameter.
+
+#include <vector>
+
+#include "liebeam/beam_model.hpp"
+#include "liebeam/retraction.hpp"
+
+namespace liebeam {
+
+/// η = τ⁻¹(g_a⁻¹ g_b)/ℓ.
+template <typename Map, typename T>
+Vector6T<T> discrete_strain(const Se3T<T>& ga, const Se3T<T>& gb, double ell) {
+  return Map::tau_inv(Se3T<T>(ga.inverse() * gb)) / T(ell);
+}
+
+/// ξ = τ⁻¹(g_j⁻¹ g_{j+1})/Δt.
+template <typename Map, typename T>
+Vector6T<T> discrete_velocity(const Se3T<T>& g0, const Se3T<T>& g1, double dt) {
+  return Map::tau_inv(Se3T<T>(g0.inverse() * g1)) / T(dt);
+}
+
+/// The model's discrete constants for one retraction: lumped node lengths,
+/// element lengths, reference strains, ℂ, 𝕁, and the load evaluation.
+class Discretisation {
+ public:
+  Discretisation(BeamModel model, RetractionKind map);
+
+  const BeamModel& model() const { return model_; }
+  RetractionKind map() const { return map_; }
+  int nodes() const { return model_.nodes(); }
+  int elements() const { return model_.elements(); }
+  double node_length(int a) const { return node_length_[a]; }
+  double element_length(int e) const { return model_.reference.element_lengths[e]; }
+  const Vector6& reference_strain(int e) const { return reference_strain_[e]; }
+  /// diag ℂ and diag 𝕁.
+  const Vector6& stiffness() const { return model_.properties.stiffness; }
+  const Vector6& inertia() const { return model_.properties.inertia; }
+  Support support(int a) const { return model_.support(a); }
+
+  /// λ = ℂ(η − η0_e).
+  Vector6 stress(int e, const Vector6& eta) const {
+    return stiffness().cwiseProduct(eta - reference_strain_[e]);
+  }
+  /// ℓ_e Φ(η) = ℓ_e ½ (η − η0)ᵀ ℂ (η − η0).
+  double element_energy(int e, const Vector6& eta) const {
+    const Vector6 d = eta - reference_strain_[e];
+    return 0.5 * element_length(e) * d.dot(stiffness().cwiseProduct(d));
+  }
+  /// Σ_a m_a ½ ξ_aᵀ 𝕁 ξ_a.
+  double kinetic_energy(const std::vector<Vector6>& xi) const;
+  /// Σ_e ℓ_e Φ(η_e(g)).
+  double stored_energy(const std::vector<Se3>& g) const;
+  /// η_e(g) for every element.
+  void strains(const std::vector<Se3>& g, std::vector<Vector6>* eta) const;
+
+  /// Spatial force and moment applied at node a at time t (point loads and
+  /// gravity m_a ρA g_acc), as (moment, force).
+  Vector6 spatial_load(int a, double t) const;
+  /// The same load as a body-frame wrench at the node: (Rᵀ M, Rᵀ F), the
+  /// f_a of DESIGN.md §2 already multiplied by the node length.
+  Vector6 body_load(int a, const Se3& g, double t) const {
+    const Vector6 w = spatial_load(a, t);
+    return twist<double>(g.R.transpose() * w.head<3>(), g.R.transpose() * w.tail<3>());
+  }
+  /// True when some load is present (skips the load evaluation otherwise).
+  bool has_loads() const { return !model_.loads.empty(); }
+
+ private:
+  BeamModel model_;
+  RetractionKind map_;
+  std::vector<double> node_length_;
+  std::vector<Vector6> reference_strain_;
+};
+
+/// Discrete momentum map of a set of body momenta at poses g:
+/// J = Σ_a Ad*_{g_a⁻¹} π_a = Σ (R π + r × R p, R p), angular about the origin.
+Vector6 spatial_momentum(const std::vector<Se3>& g, const std::vector<Vector6>& body_momenta);
+
+}  // namespace liebeam

@@ -1,0 +1,145 @@
+#pragma once
+/// @file integrator.hpp
+/// The one interface behind which every time-integration scheme sits
+/// (the schemes themselves live in integrators/, one file pair each).
+///
+/// Drake's pattern: a public, non-virtual step() calls the private
+/// do_step() and refuses to go on past a step that did not converge.
+/// Integrators never write files; observers read them through this interface
+/// and never know which scheme ran.
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "liebeam/beam_model.hpp"
+#include "liebeam/discretisation.hpp"
+#include "liebeam/retraction.hpp"
+
+namespace liebeam {
+
+/// Time-integration schemes.
+enum class Scheme {
+  kExplicit,  ///< explicit-in-strain variational scheme, DESIGN.md §2
+};
+const char* to_string(Scheme s);
+bool parse_scheme(const std::string& s, Scheme* out);
+
+/// Options of a time integrator. Every field is checked by validate().
+struct IntegratorOptions {
+  /// Which scheme.
+  Scheme scheme = Scheme::kExplicit;
+  /// Which retraction τ: se(3) → SE(3). Cayley is cheaper; exp makes
+  /// piecewise-constant strains exact.
+  RetractionKind map = RetractionKind::kCayley;
+  /// Time step Δt [s]. Must be > 0 and, for the explicit scheme, at most the
+  /// stable estimate (stable_time_step()) unless allow_unstable_time_step.
+  double dt = 1e-4;
+  /// Relative residual at which a node's nonlinear solve stops, measured in
+  /// the kinetic-energy norm: ‖r‖_{𝕁⁻¹} ≤ tolerance · ‖p‖_{𝕁⁻¹}. Round-off is
+  /// near 1e-15; 1e-13 keeps energy drift invisible over 1e6 steps. Raise it
+  /// only to study the effect of solver error.
+  double tolerance = 1e-13;
+  /// Iteration cap of a node's solve; a solve that hits it fails the step.
+  int max_iterations = 20;
+  /// Run even when dt exceeds the stable estimate (for stability studies).
+  bool allow_unstable_time_step = false;
+
+  /// Throws std::invalid_argument "dt = -1 violates dt > 0".
+  void validate() const;
+};
+
+/// How a step ended (Ceres-like Summary of one time step).
+struct StepStatus {
+  bool converged = true;
+  /// Largest number of solver iterations over the nodes.
+  int max_iterations = 0;
+  /// Largest final relative residual over the nodes.
+  double max_residual = 0;
+  /// Node with the largest residual (or the failing node).
+  int worst_node = -1;
+  /// Empty when converged; otherwise says why, with the numbers.
+  std::string message;
+};
+
+/// The scheme's discrete energy and momentum after the last step, in the
+/// scheme's own definitions (DESIGN.md §2 for the explicit one).
+struct Diagnostics {
+  double time = 0;
+  double kinetic = 0;
+  double potential = 0;      ///< stored (strain) energy
+  double external_work = 0;  ///< work done by the loads since t = 0
+  Vector6 momentum = Vector6::Zero();  ///< spatial (angular about origin, linear)
+  /// Conserved quantity: kinetic + potential − external_work.
+  double total() const { return kinetic + potential - external_work; }
+};
+
+/// Raised by Integrator::step() when a step does not converge.
+class StepFailure : public std::runtime_error {
+ public:
+  StepFailure(long step, StepStatus status);
+  long step() const { return step_; }
+  const StepStatus& status() const { return status_; }
+
+ private:
+  long step_;
+  StepStatus status_;
+};
+
+/// A time integrator of the discrete beam.
+class Integrator {
+ public:
+  virtual ~Integrator() = default;
+  Integrator(const Integrator&) = delete;
+  Integrator& operator=(const Integrator&) = delete;
+
+  /// Advances one step. Throws StepFailure (state unchanged) if a solve did
+  /// not converge; never continues silently.
+  const StepStatus& step();
+
+  /// Number of steps taken; time() = steps() · dt.
+  long steps() const { return steps_; }
+  double time() const { return static_cast<double>(steps_) * options_.dt; }
+  const IntegratorOptions& options() const { return options_; }
+  const Discretisation& discretisation() const { return disc_; }
+  const StepStatus& last_status() const { return last_status_; }
+
+  /// Node poses g_a at time().
+  virtual const std::vector<Se3>& poses() const = 0;
+  /// Body twists ξ_a of the last step (the initial velocity before any step).
+  virtual const std::vector<Vector6>& twists() const = 0;
+  /// Energy and momentum at time().
+  virtual Diagnostics diagnostics() const = 0;
+
+ protected:
+  Integrator(Discretisation disc, IntegratorOptions options);
+
+ private:
+  virtual StepStatus do_step() = 0;
+
+  Discretisation disc_;
+  IntegratorOptions options_;
+  long steps_ = 0;
+  StepStatus last_status_;
+};
+
+/// Builds the integrator that options.scheme names. Validates the model,
+/// the initial conditions and the options; throws std::invalid_argument with
+/// a message naming the culprit (for an explicit scheme above its stable
+/// time step, the message gives the estimate).
+std::unique_ptr<Integrator> make_integrator(const BeamModel& model,
+                                            const InitialConditions& initial,
+                                            const IntegratorOptions& options);
+
+/// Stability estimate of the explicit scheme (linear, about the reference
+/// state): Δt ≤ 2/ω_max with ω_max² the largest of
+/// <pre>
+///   axial     4 EA/(ρA ℓ²)          torsion  4 GI_t/(ρJ₁ ℓ²)
+///   shear–rotation (each plane)  4 κGA/(ρA ℓ²) + 4 EI/(ρJ ℓ²) + κGA/ρJ
+/// </pre>
+/// over elements (ℓ the shortest element length). The last is an upper bound
+/// of the coupled Timoshenko branch (trace of its 2×2 dispersion matrix).
+double stable_time_step(const BeamModel& model);
+
+}  // namespace liebeam

@@ -1,0 +1,90 @@
+#pragma once
+/// @file observer.hpp
+/// Observers read an integrator after each step (energy, momentum, pickups,
+/// writers). They never know which scheme ran; the scheme never knows them.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "liebeam/integrator.hpp"
+
+namespace liebeam {
+
+/// What a run did, and why it stopped.
+struct RunResult {
+  long steps = 0;              ///< steps taken
+  long planned_steps = 0;      ///< steps the duration asked for
+  bool failed = false;         ///< a step did not converge
+  std::string failure;         ///< message of the failed step (with numbers)
+  long failed_step = -1;       ///< index of the failed step, −1 if none
+  double wall_seconds = 0;     ///< wall time of the stepping loop
+  int max_iterations = 0;      ///< largest solver iteration count of any node
+  double max_residual = 0;     ///< largest final relative residual of any node
+};
+
+/// Receives the integrator before the first step, after every step, and at
+/// the end (also after a failure, so that files stay valid).
+class Observer {
+ public:
+  virtual ~Observer() = default;
+  /// Called once with the initial state (steps() == 0).
+  virtual void begin(const Integrator& integrator, long planned_steps) = 0;
+  /// Called after every successful step.
+  virtual void observe(const Integrator& integrator) = 0;
+  /// Called once at the end, successful or not.
+  virtual void end(const Integrator& integrator, const RunResult& result) = 0;
+};
+
+/// Energy and momentum statistics over a run (feeds summary.json and the
+/// invariant tests). Relative energy errors are |E_k − E_0| / E_ref with
+/// E_ref = max_k (K_k + V_k), the largest mechanical energy of the run
+/// (equal to |E_0| for a free system; meaningful also when E_0 = 0, e.g. a
+/// beam starting at rest under loads).
+class EnergyMonitor final : public Observer {
+ public:
+  void begin(const Integrator& integrator, long planned_steps) override;
+  void observe(const Integrator& integrator) override;
+  void end(const Integrator& integrator, const RunResult& result) override;
+
+  double initial_energy() const { return e0_; }
+  double final_energy() const { return last_.total(); }
+  double reference_energy() const { return e_ref_; }
+  double max_rel_error() const { return max_abs_error_ / e_ref_; }
+  double mean_rel_error_first_tenth() const;
+  double mean_rel_error_last_tenth() const;
+  const Vector6& initial_momentum() const { return j0_; }
+  /// max_k |J_k − J_0| of the angular (first 3) and linear (last 3) parts.
+  double angular_max_abs_change() const { return dj_angular_; }
+  double linear_max_abs_change() const { return dj_linear_; }
+  const Diagnostics& last() const { return last_; }
+
+ private:
+  void record(const Integrator& integrator);
+
+  long planned_ = 0;
+  double e0_ = 0, e_ref_ = 0, max_abs_error_ = 0;
+  double sum_first_ = 0, sum_last_ = 0;
+  long n_first_ = 0, n_last_ = 0;
+  Vector6 j0_ = Vector6::Zero();
+  double dj_angular_ = 0, dj_linear_ = 0;
+  Diagnostics last_;
+};
+
+/// Options of run().
+struct RunOptions {
+  /// Simulated time [s]; the run takes round(duration/dt) steps.
+  double duration = 0;
+  /// Called about every `progress_interval` seconds of wall time with
+  /// (steps done, planned steps, elapsed wall seconds); empty = silent.
+  std::function<void(long, long, double)> progress;
+  double progress_interval = 2.0;
+};
+
+/// Steps the integrator for options.duration, feeding the observers. A step
+/// that fails ends the run (result.failed, observers' end() still called);
+/// it is not an exception here so that callers can flush what they wrote.
+RunResult run(Integrator& integrator, const RunOptions& options,
+              const std::vector<Observer*>& observers);
+
+}  // namespace liebeam

@@ -1,0 +1,235 @@
+#pragma once
+/// @file retraction.hpp
+/// Retractions τ: se(3) → SE(3) (Cayley and exponential), their inverses and
+/// their right-trivialised tangent maps.
+///
+/// Twists are ξ = (ω, v), angular part first. The tangent map is
+/// right-trivialised [Demoures 2015, §2; DESIGN.md §1]:
+/// <pre>
+///   δ(τ(x)) τ(x)⁻¹ = dτ_x δx,          dτ⁻¹_x := (dτ_x)⁻¹
+///   identity used everywhere:          dτ⁻¹_x Ad_{τ(x)} = dτ⁻¹_{−x}     (1)
+/// </pre>
+/// Each map is a struct of static, scalar-templated functions so that the
+/// integrators are compiled once per map (no dispatch inside a step) and
+/// ceres::Jet flows through them. `Retraction` selects one at run time.
+///
+/// @note Barfoot's "left Jacobian" of SE(3) is our right-trivialised dexp,
+///       after permuting (ρ, φ) → (ω, v).
+
+#include <string>
+#include <string_view>
+
+#include "liebeam/se3.hpp"
+
+namespace liebeam {
+
+/// The Cayley map [DESIGN.md §1, (checked)]:
+/// <pre>
+///   cay(ξ) = (cay(ω), (I − ω^/2)⁻¹ v),  cay(ω) = I + 4/(4+|ω|²) (ω^ + ω^²/2)
+///   (I − ω^/2)⁻¹ = I + (2ω^ + ω^²)/(4+|ω|²)
+///   dcay⁻¹_ξ = [[I − ω^/2 + ω ωᵀ/4, 0], [−½ (I − ω^/2) v^, I − ω^/2]]
+/// </pre>
+/// Rational in ξ: no branches, exact under automatic differentiation. Its
+/// inverse exists for rotation angles < π.
+struct CayleyMap {
+  static constexpr const char* kName = "cayley";
+
+  template <typename T>
+  static Se3T<T> tau(const Vector6T<T>& xi) {
+    const Vector3T<T> w = xi.template head<3>();
+    const Matrix3T<T> W = hat3<T>(w);
+    const Matrix3T<T> W2 = W * W;
+    const T k = T(4) / (T(4) + w.squaredNorm());
+    const Matrix3T<T> I = Matrix3T<T>::Identity();
+    const Matrix3T<T> R = I + k * (W + W2 / T(2));
+    const Matrix3T<T> inv_half = I + (k / T(4)) * (T(2) * W + W2);  // (I − ω^/2)⁻¹
+    return Se3T<T>(R, inv_half * xi.template tail<3>());
+  }
+
+  /// ω = 2 vee(R − Rᵀ)/(1 + tr R),  v = (I − ω^/2) r.
+  template <typename T>
+  static Vector6T<T> tau_inv(const Se3T<T>& g) {
+    const Vector3T<T> w =
+        T(2) * vee3<T>(Matrix3T<T>(g.R - g.R.transpose())) / (T(1) + g.R.trace());
+    const Vector3T<T> v = g.r - w.cross(g.r) / T(2);
+    return twist<T>(w, v);
+  }
+
+  template <typename T>
+  static Matrix6T<T> dtau_inv(const Vector6T<T>& xi) {
+    const Vector3T<T> w = xi.template head<3>();
+    const Matrix3T<T> I = Matrix3T<T>::Identity();
+    const Matrix3T<T> C = I - hat3<T>(w) / T(2);
+    Matrix6T<T> m = Matrix6T<T>::Zero();
+    m.template topLeftCorner<3, 3>() = C + w * w.transpose() / T(4);
+    m.template bottomLeftCorner<3, 3>() = -(C * hat3<T>(xi.template tail<3>())) / T(2);
+    m.template bottomRightCorner<3, 3>() = C;
+    return m;
+  }
+
+  /// dcay_ξ, the block inverse of dcay⁻¹_ξ:
+  /// A⁻¹ = 4/(4+|ω|²)(I + ω^/2), C⁻¹ = (I − ω^/2)⁻¹, lower-left −C⁻¹ B A⁻¹.
+  template <typename T>
+  static Matrix6T<T> dtau(const Vector6T<T>& xi) {
+    const Vector3T<T> w = xi.template head<3>();
+    const Matrix3T<T> W = hat3<T>(w);
+    const T k = T(4) / (T(4) + w.squaredNorm());
+    const Matrix3T<T> I = Matrix3T<T>::Identity();
+    const Matrix3T<T> A_inv = k * (I + W / T(2));
+    const Matrix3T<T> C_inv = I + (k / T(4)) * (T(2) * W + W * W);
+    const Matrix3T<T> B = -((I - W / T(2)) * hat3<T>(xi.template tail<3>())) / T(2);
+    Matrix6T<T> m = Matrix6T<T>::Zero();
+    m.template topLeftCorner<3, 3>() = A_inv;
+    m.template bottomLeftCorner<3, 3>() = -(C_inv * B * A_inv);
+    m.template bottomRightCorner<3, 3>() = C_inv;
+    return m;
+  }
+
+  /// dcay⁻¹_ξᵀ μ without forming the matrix (the explicit scheme's hot path):
+  /// <pre>
+  ///   top    = m_ω + ½ ω×m_ω + ¼ ω(ω·m_ω) + ½ v×m_v + ¼ v×(ω×m_v)
+  ///   bottom = m_v + ½ ω×m_v
+  /// </pre>
+  template <typename T>
+  static Vector6T<T> dtau_inv_transpose_times(const Vector6T<T>& xi, const Vector6T<T>& mu) {
+    const Vector3T<T> w = xi.template head<3>(), v = xi.template tail<3>();
+    const Vector3T<T> mw = mu.template head<3>(), mv = mu.template tail<3>();
+    const Vector3T<T> wxmv = w.cross(mv);
+    return twist<T>(Vector3T<T>(mw + w.cross(mw) / T(2) + w * (w.dot(mw) / T(4)) +
+                                v.cross(mv) / T(2) + v.cross(wxmv) / T(4)),
+                    Vector3T<T>(mv + wxmv / T(2)));
+  }
+};
+
+/// The exponential map of SE(3):
+/// <pre>
+///   exp(ω, v) = (exp(ω^), J(ω) v),  J(ω) = I + (1−cosθ)/θ² ω^ + (θ−sinθ)/θ³ ω^²
+///   dexp_ξ   = [[J, 0], [Q, J]],    dexp⁻¹_ξ = [[J⁻¹, 0], [−J⁻¹ Q J⁻¹, J⁻¹]]
+///   J⁻¹      = I − ω^/2 + (1 − θ sinθ / (2(1−cosθ)))/θ² ω^²
+/// </pre>
+/// Q(ω, v) is Barfoot's (State Estimation for Robotics, eq. 7.86). All
+/// coefficients switch to Taylor series (in θ², to θ¹⁶) for θ < 1 (θ < 0.5
+/// for J⁻¹), where the closed forms lose digits to cancellation; log reads
+/// the axis from the symmetric part of R near θ = π.
+struct ExpMap {
+  static constexpr const char* kName = "exp";
+
+  template <typename T>
+  static Se3T<T> tau(const Vector6T<T>& xi) {
+    const Vector3T<T> w = xi.template head<3>();
+    const auto k = detail::so3_coefficients(T(w.squaredNorm()));
+    const Matrix3T<T> W = hat3<T>(w);
+    const Matrix3T<T> W2 = W * W;
+    const Matrix3T<T> I = Matrix3T<T>::Identity();
+    const Matrix3T<T> R = I + k.a * W + k.b * W2;
+    const Matrix3T<T> J = I + k.b * W + k.c * W2;
+    return Se3T<T>(R, J * xi.template tail<3>());
+  }
+
+  template <typename T>
+  static Vector6T<T> tau_inv(const Se3T<T>& g) {
+    const Vector3T<T> w = so3_log<T>(g.R);
+    return twist<T>(w, Vector3T<T>(J_inv(w) * g.r));
+  }
+
+  template <typename T>
+  static Matrix6T<T> dtau(const Vector6T<T>& xi) {
+    const Vector3T<T> w = xi.template head<3>();
+    const auto k = detail::so3_coefficients(T(w.squaredNorm()));
+    const Matrix3T<T> W = hat3<T>(w);
+    const Matrix3T<T> J = Matrix3T<T>::Identity() + k.b * W + k.c * (W * W);
+    Matrix6T<T> m = Matrix6T<T>::Zero();
+    m.template topLeftCorner<3, 3>() = J;
+    m.template bottomRightCorner<3, 3>() = J;
+    m.template bottomLeftCorner<3, 3>() = Q(xi, k);
+    return m;
+  }
+
+  template <typename T>
+  static Matrix6T<T> dtau_inv(const Vector6T<T>& xi) {
+    const Vector3T<T> w = xi.template head<3>();
+    const auto k = detail::so3_coefficients(T(w.squaredNorm()));
+    const Matrix3T<T> Ji = J_inv(w);
+    Matrix6T<T> m = Matrix6T<T>::Zero();
+    m.template topLeftCorner<3, 3>() = Ji;
+    m.template bottomRightCorner<3, 3>() = Ji;
+    m.template bottomLeftCorner<3, 3>() = -(Ji * Q(xi, k) * Ji);
+    return m;
+  }
+
+  /// dexp⁻¹_ξᵀ μ by cross products only (no 3×3 products; the hot path):
+  /// <pre>
+  ///   bottom = J⁻ᵀ m_v,   top = J⁻ᵀ (m_ω − Qᵀ J⁻ᵀ m_v),   J⁻ᵀ u = u + ½ ω×u + d ω×(ω×u)
+  ///   Qᵀ = −½V + c(VW + WV − WVW) + q₂(3WVW − VWW − WWV) + q₃(WWVW + WVWW)
+  /// </pre>
+  /// (W = ω^, V = v^; transposes flip the sign of every odd product).
+  template <typename T>
+  static Vector6T<T> dtau_inv_transpose_times(const Vector6T<T>& xi, const Vector6T<T>& mu) {
+    const Vector3T<T> w = xi.template head<3>(), v = xi.template tail<3>();
+    const T theta2 = w.squaredNorm();
+    const auto k = detail::so3_coefficients(theta2);
+    const T d = detail::so3_dinv_coefficient(theta2);
+    auto JinvT = [&](const Vector3T<T>& u) -> Vector3T<T> {
+      const Vector3T<T> wu = w.cross(u);
+      return u + wu / T(2) + d * w.cross(wu);
+    };
+    const Vector3T<T> a = JinvT(Vector3T<T>(mu.template tail<3>()));
+    const Vector3T<T> Wa = w.cross(a), Va = v.cross(a);
+    const Vector3T<T> VWa = v.cross(Wa), WVa = w.cross(Va), WWa = w.cross(Wa);
+    const Vector3T<T> WVWa = w.cross(VWa), VWWa = v.cross(WWa), WWVa = w.cross(WVa);
+    const Vector3T<T> QTa = -Va / T(2) + k.c * (VWa + WVa - WVWa) +
+                            k.q2 * (T(3) * WVWa - VWWa - WWVa) +
+                            k.q3 * (Vector3T<T>(w.cross(WVWa)) + Vector3T<T>(w.cross(VWWa)));
+    return twist<T>(JinvT(Vector3T<T>(mu.template head<3>() - QTa)), a);
+  }
+
+  /// J(ω)⁻¹, the inverse of SO(3)'s right-trivialised dexp.
+  template <typename T>
+  static Matrix3T<T> J_inv(const Vector3T<T>& w) {
+    const Matrix3T<T> W = hat3<T>(w);
+    const T d = detail::so3_dinv_coefficient(T(w.squaredNorm()));
+    return Matrix3T<T>::Identity() - W / T(2) + d * (W * W);
+  }
+
+ private:
+  template <typename T>
+  static Matrix3T<T> Q(const Vector6T<T>& xi, const detail::So3Coefficients<T>& k) {
+    const Matrix3T<T> W = hat3<T>(Vector3T<T>(xi.template head<3>()));
+    const Matrix3T<T> V = hat3<T>(Vector3T<T>(xi.template tail<3>()));
+    const Matrix3T<T> WV = W * V, VW = V * W, WW = W * W;
+    const Matrix3T<T> WVW = WV * W;
+    return V / T(2) + k.c * (WV + VW + WVW) + k.q2 * (WW * V + V * WW - T(3) * WVW) +
+           k.q3 * (WVW * W + W * WVW);
+  }
+};
+
+/// Which retraction to use, chosen at run time (config key integrator.map).
+enum class RetractionKind { kCayley, kExp };
+
+/// "cayley" or "exp".
+inline const char* to_string(RetractionKind k) {
+  return k == RetractionKind::kCayley ? CayleyMap::kName : ExpMap::kName;
+}
+
+/// Parses "cayley" | "exp"; returns false on anything else.
+inline bool parse_retraction(std::string_view s, RetractionKind* out) {
+  if (s == CayleyMap::kName) {
+    *out = RetractionKind::kCayley;
+    return true;
+  }
+  if (s == ExpMap::kName) {
+    *out = RetractionKind::kExp;
+    return true;
+  }
+  return false;
+}
+
+/// Calls f(CayleyMap{}) or f(ExpMap{}): the one place a run-time choice of map
+/// becomes a compile-time one.
+template <typename F>
+decltype(auto) with_retraction(RetractionKind k, F&& f) {
+  if (k == RetractionKind::kCayley) return f(CayleyMap{});
+  return f(ExpMap{});
+}
+
+}  // namespace liebeam

@@ -1,0 +1,360 @@
+// Explicit-in-strain Lie-group variational integrator: the discrete
+// Euler–Poincaré equations (2.1)–(2.2) of explicit_scheme.hpp.
+
+#include "integrators/explicit_scheme.hpp"
+
+#include <ceres/jet.h>
+#include <ceres/tiny_solver.h>
+
+#include <cmath>
+#include <sstream>
+
+namespace liebeam {
+
+// ---------------------------------------------------------------------------
+// f(ξ) = dτ⁻¹_{Δtξ}ᵀ 𝕁 ξ and ∂f/∂ξ.
+
+namespace {
+
+/// Cayley, by hand: with x = Δt ξ = (ω, v) and m = 𝕁ξ = (m_ω, m_v),
+/// <pre>
+///   ∂f/∂ξ = dcay⁻¹_xᵀ 𝕁 + Δt ∂_x(dcay⁻¹_xᵀ m)|_m,
+///   ∂top/∂ω = −½ m_ω^ + ¼(ω m_ωᵀ + (ω·m_ω) I) − ¼ v^ m_v^,
+///   ∂top/∂v = −½ m_v^ − ¼ (ω×m_v)^,   ∂bot/∂ω = −½ m_v^,   ∂bot/∂v = 0.
+/// </pre>
+Vector6 cayley_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J) {
+  const Vector6 x = dt * xi;
+  const Vector6 m = inertia.cwiseProduct(xi);
+  const Vector6 f = CayleyMap::dtau_inv_transpose_times<double>(x, m);
+  if (J) {
+    const Vector3 w = x.head<3>(), v = x.tail<3>();
+    const Vector3 mw = m.head<3>(), mv = m.tail<3>();
+    const Matrix3 I = Matrix3::Identity();
+    Matrix6 dx;
+    dx.topLeftCorner<3, 3>() = -0.5 * hat3<double>(mw) + 0.25 * (w * mw.transpose() + w.dot(mw) * I) -
+                               0.25 * hat3<double>(v) * hat3<double>(mv);
+    dx.topRightCorner<3, 3>() = -0.5 * hat3<double>(mv) - 0.25 * hat3<double>(Vector3(w.cross(mv)));
+    dx.bottomLeftCorner<3, 3>() = -0.5 * hat3<double>(mv);
+    dx.bottomRightCorner<3, 3>().setZero();
+    *J = CayleyMap::dtau_inv<double>(x).transpose() * inertia.asDiagonal();
+    *J += dt * dx;
+  }
+  return f;
+}
+
+/// Any map: automatic differentiation of dτ⁻¹_{Δtξ}ᵀ 𝕁ξ with a 6-Jet.
+template <typename Map>
+Vector6 autodiff_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J) {
+  if (!J) return Map::dtau_inv_transpose_times(Vector6(dt * xi), Vector6(inertia.cwiseProduct(xi)));
+  using Jet = ceres::Jet<double, 6>;
+  Vector6T<Jet> xj;
+  for (int i = 0; i < 6; ++i) xj[i] = Jet(xi[i], i);
+  const Vector6T<Jet> x = Jet(dt) * xj;
+  const Vector6T<Jet> m = inertia.cast<Jet>().cwiseProduct(xj);
+  const Vector6T<Jet> f = Map::dtau_inv_transpose_times(x, m);
+  Vector6 out;
+  for (int i = 0; i < 6; ++i) {
+    out[i] = f[i].a;
+    J->row(i) = f[i].v.transpose();
+  }
+  return out;
+}
+
+}  // namespace
+
+template <>
+Vector6 ExplicitNodeEquation<CayleyMap>::momentum(const Vector6& xi, const Vector6& inertia,
+                                                  double dt, Matrix6* J) {
+  return cayley_momentum(xi, inertia, dt, J);
+}
+
+template <>
+Vector6 ExplicitNodeEquation<ExpMap>::momentum(const Vector6& xi, const Vector6& inertia,
+                                               double dt, Matrix6* J) {
+  return autodiff_momentum<ExpMap>(xi, inertia, dt, J);
+}
+
+// ---------------------------------------------------------------------------
+// Node equations as TinySolver functions. Residuals are scaled to the
+// kinetic-energy norm relative to the right-hand side,
+//   r̃ = 𝕁^{−½} (f(ξ) − p) / ‖p‖_{𝕁⁻¹},
+// so that one tolerance serves angular and linear rows alike.
+
+namespace {
+
+template <typename Map>
+struct FreeNodeFunction {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = 6, NUM_PARAMETERS = 6 };
+  Vector6 p, inertia, inv_sqrt_inertia;
+  double dt = 0, inv_scale = 0;
+
+  bool operator()(const double* xi_in, double* res, double* jac) const {
+    const Eigen::Map<const Vector6> xi(xi_in);
+    Matrix6 J;
+    const Vector6 f = ExplicitNodeEquation<Map>::momentum(xi, inertia, dt, jac ? &J : nullptr);
+    Eigen::Map<Vector6> r(res);
+    r = inv_scale * inv_sqrt_inertia.cwiseProduct(f - p);
+    if (jac) {
+      Eigen::Map<Matrix6> jm(jac);
+      jm = inv_scale * inv_sqrt_inertia.asDiagonal() * J;
+    }
+    return true;
+  }
+};
+
+/// Pinned node: ξ = (ω, 0), the three rotational rows.
+template <typename Map>
+struct PinnedNodeFunction {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = 3, NUM_PARAMETERS = 3 };
+  Vector3 p, inv_sqrt_inertia;
+  Vector6 inertia;
+  double dt = 0, inv_scale = 0;
+
+  bool operator()(const double* w_in, double* res, double* jac) const {
+    Vector6 xi = Vector6::Zero();
+    xi.head<3>() = Eigen::Map<const Vector3>(w_in);
+    Matrix6 J;
+    const Vector6 f = ExplicitNodeEquation<Map>::momentum(xi, inertia, dt, jac ? &J : nullptr);
+    Eigen::Map<Vector3> r(res);
+    r = inv_scale * inv_sqrt_inertia.cwiseProduct(f.head<3>() - p);
+    if (jac) {
+      Eigen::Map<Matrix3> jm(jac);
+      jm = inv_scale * inv_sqrt_inertia.asDiagonal() * J.topLeftCorner<3, 3>();
+    }
+    return true;
+  }
+};
+
+/// Runs TinySolver as a Newton method (huge trust region) that stops on the
+/// scaled residual only: Ceres's default tolerances stop far above round-off.
+template <typename Function, typename Params>
+bool newton_solve(const Function& f, Params* x, double tolerance, int max_iterations,
+                  int* iterations, double* residual) {
+  ceres::TinySolver<Function> solver;
+  solver.options.max_num_iterations = max_iterations + 1;  // TinySolver counts from 1
+  solver.options.gradient_tolerance = 0;
+  solver.options.parameter_tolerance = 0;
+  solver.options.function_tolerance = 0;
+  solver.options.cost_threshold = 0.5 * tolerance * tolerance;
+  solver.options.initial_trust_region_radius = 1e30;
+  const auto& summary = solver.Solve(f, x);
+  *iterations = summary.iterations;
+  *residual = std::sqrt(2 * summary.final_cost);
+  return x->allFinite() && *residual <= tolerance;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+
+template <typename Map>
+Vector6 explicit_dep_residual(const Discretisation& disc, double dt,
+                              const std::vector<Se3>& g_prev, const std::vector<Se3>& g, int a,
+                              double t, const Vector6& xi, Matrix6* jacobian) {
+  const int N = disc.elements();
+  const double m = disc.node_length(a);
+  const Vector6& inertia = disc.inertia();
+  const Vector6 xi_prev = discrete_velocity<Map, double>(g_prev[a], g[a], dt);
+  const Vector6 pi_minus =
+      Map::dtau_inv_transpose_times(Vector6(-dt * xi_prev), Vector6(inertia.cwiseProduct(xi_prev)));
+  Vector6 load = disc.body_load(a, g[a], t);
+  if (a < N) {
+    const double l = disc.element_length(a);
+    const Vector6 eta = discrete_strain<Map, double>(g[a], g[a + 1], l);
+    load += Map::dtau_inv_transpose_times(Vector6(l * eta), disc.stress(a, eta));
+  }
+  if (a > 0) {
+    const double l = disc.element_length(a - 1);
+    const Vector6 eta = discrete_strain<Map, double>(g[a - 1], g[a], l);
+    load -= Map::dtau_inv_transpose_times(Vector6(-l * eta), disc.stress(a - 1, eta));
+  }
+  Matrix6 J;
+  const Vector6 f = ExplicitNodeEquation<Map>::momentum(xi, inertia, dt, jacobian ? &J : nullptr);
+  if (jacobian) *jacobian = -J;
+  return pi_minus - f + (dt / m) * load;
+}
+
+template <typename Map>
+ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions& initial,
+                                    IntegratorOptions options)
+    : Integrator(std::move(disc), options) {
+  const Discretisation& d = discretisation();
+  const int n = d.nodes();
+  g_ = initial.poses.empty() ? d.model().reference.poses : initial.poses;
+  if (static_cast<int>(g_.size()) != n)
+    throw std::invalid_argument("initial poses has " + std::to_string(g_.size()) +
+                                " entries for " + std::to_string(n) + " nodes");
+  for (const Se3& g : g_)
+    if (!g.R.allFinite() || !g.r.allFinite() || orthonormality_error(g.R) > 1e-10)
+      throw std::invalid_argument("initial poses must be finite rigid motions");
+  xi_ = initial.twists(g_);
+  // Supports hold their constrained velocity components at zero.
+  for (int a = 0; a < n; ++a) {
+    if (d.support(a) == Support::kClamped) xi_[a].setZero();
+    if (d.support(a) == Support::kPinned) xi_[a].tail<3>().setZero();
+  }
+  g_next_ = g_;
+  xi_next_ = xi_;
+  // Discrete Legendre transform of the initial velocity: π^− = 𝕁 ξ(0).
+  pi_minus_.resize(n);
+  for (int a = 0; a < n; ++a) pi_minus_[a] = d.inertia().cwiseProduct(xi_[a]);
+  stress_left_.assign(d.elements(), Vector6::Zero());
+  stress_right_.assign(d.elements(), Vector6::Zero());
+  rhs_.assign(n, Vector6::Zero());
+  load_.assign(n, Vector6::Zero());
+  update_stress(g_, &potential_);
+  potential_prev_ = potential_;
+  for (int a = 0; a < n; ++a) load_[a] = d.spatial_load(a, 0.0);
+}
+
+template <typename Map>
+void ExplicitScheme<Map>::update_stress(const std::vector<Se3>& g, double* potential) {
+  const Discretisation& d = discretisation();
+  double V = 0;
+  for (int e = 0; e < d.elements(); ++e) {
+    const double l = d.element_length(e);
+    const Vector6 eta = discrete_strain<Map, double>(g[e], g[e + 1], l);
+    const Vector6 lambda = d.stress(e, eta);
+    V += d.element_energy(e, eta);
+    stress_left_[e] = Map::dtau_inv_transpose_times(Vector6(l * eta), lambda);
+    stress_right_[e] = Map::dtau_inv_transpose_times(Vector6(-l * eta), lambda);
+  }
+  *potential = V;
+}
+
+template <typename Map>
+bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, int* iterations,
+                                     double* residual) const {
+  const Discretisation& d = discretisation();
+  const IntegratorOptions& o = options();
+  const Vector6& inertia = d.inertia();
+  const Vector6 inv_sqrt = inertia.cwiseSqrt().cwiseInverse();
+  switch (d.support(a)) {
+    case Support::kClamped:
+      xi->setZero();
+      *iterations = 0;
+      *residual = 0;
+      return true;
+    case Support::kPinned: {
+      PinnedNodeFunction<Map> f;
+      f.p = p.head<3>();
+      f.inertia = inertia;
+      f.inv_sqrt_inertia = inv_sqrt.head<3>();
+      f.dt = o.dt;
+      const double scale = f.inv_sqrt_inertia.cwiseProduct(f.p).norm();
+      xi->tail<3>().setZero();
+      if (scale == 0) {
+        xi->setZero();
+        *iterations = 0;
+        *residual = 0;
+        return true;
+      }
+      f.inv_scale = 1 / scale;
+      Vector3 w = xi->head<3>();
+      const bool ok = newton_solve(f, &w, o.tolerance, o.max_iterations, iterations, residual);
+      xi->head<3>() = w;
+      return ok;
+    }
+    case Support::kFree:
+      break;
+  }
+  FreeNodeFunction<Map> f;
+  f.p = p;
+  f.inertia = inertia;
+  f.inv_sqrt_inertia = inv_sqrt;
+  f.dt = o.dt;
+  const double scale = inv_sqrt.cwiseProduct(p).norm();
+  if (scale == 0) {  // p = 0: ξ = 0 solves (2.2) exactly
+    xi->setZero();
+    *iterations = 0;
+    *residual = 0;
+    return true;
+  }
+  f.inv_scale = 1 / scale;
+  return newton_solve(f, xi, o.tolerance, o.max_iterations, iterations, residual);
+}
+
+template <typename Map>
+StepStatus ExplicitScheme<Map>::do_step() {
+  const Discretisation& d = discretisation();
+  const double dt = options().dt;
+  const double t = time();
+  const int N = d.elements();
+  StepStatus status;
+  for (int a = 0; a <= N; ++a) {
+    // (2.2): p_a = π_a^− + (Δt/m_a)[dτ⁻¹_{ℓη_a}ᵀλ_a − dτ⁻¹_{−ℓη_{a−1}}ᵀλ_{a−1} + f_a]
+    Vector6 force = d.body_load(a, g_[a], t);
+    if (a < N) force += stress_left_[a];
+    if (a > 0) force -= stress_right_[a - 1];
+    const Vector6 p = pi_minus_[a] + (dt / d.node_length(a)) * force;
+    xi_next_[a] = xi_[a];  // initial guess: the previous step's twist
+    int iterations = 0;
+    double residual = 0;
+    const bool ok = solve_node(a, p, &xi_next_[a], &iterations, &residual);
+    status.max_iterations = std::max(status.max_iterations, iterations);
+    if (residual >= status.max_residual || !std::isfinite(residual)) {
+      status.max_residual = residual;
+      status.worst_node = a;
+    }
+    if (!ok) {
+      std::ostringstream os;
+      os.precision(3);
+      os << "node " << a << " residual " << residual << " > tolerance " << options().tolerance
+         << " after " << iterations << " iterations (t = " << t << " s)";
+      status.converged = false;
+      status.worst_node = a;
+      status.max_residual = residual;
+      status.message = os.str();
+      return status;  // state unchanged
+    }
+  }
+  // Commit: g^{j+1} = g^j τ(Δt ξ^j), π^− = dτ⁻¹_{−Δtξ}ᵀ 𝕁ξ, strains of g^{j+1}.
+  for (int a = 0; a <= N; ++a) {
+    const Vector6 x = dt * xi_next_[a];
+    g_next_[a] = g_[a] * Map::tau(x);
+    pi_minus_[a] = Map::dtau_inv_transpose_times(Vector6(-x), Vector6(d.inertia().cwiseProduct(xi_next_[a])));
+  }
+  // External work, trapezoidal in the load along the discrete path.
+  work_prev_ = work_;
+  if (d.has_loads()) {
+    for (int a = 0; a <= N; ++a) {
+      const Vector6 next = d.spatial_load(a, t + dt);
+      const Vector6 mean = 0.5 * (load_[a] + next);
+      const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
+      work_ += mean.tail<3>().dot(g_next_[a].r - g_[a].r) + mean.head<3>().dot(g_[a].R * theta);
+      load_[a] = next;
+    }
+  }
+  std::swap(g_, g_next_);
+  std::swap(xi_, xi_next_);
+  potential_prev_ = potential_;
+  update_stress(g_, &potential_);
+  return status;
+}
+
+template <typename Map>
+Diagnostics ExplicitScheme<Map>::diagnostics() const {
+  const Discretisation& d = discretisation();
+  Diagnostics out;
+  out.time = time();
+  out.kinetic = d.kinetic_energy(xi_);
+  out.potential = 0.5 * (potential_prev_ + potential_);
+  // Centred like the rest of the diagnostic (at t − Δt/2): ½(W^{k−1} + W^k).
+  out.external_work = 0.5 * (work_prev_ + work_);
+  for (int a = 0; a < d.nodes(); ++a)
+    out.momentum += coadjoint_inverse<double>(g_[a], Vector6(d.node_length(a) * pi_minus_[a]));
+  return out;
+}
+
+template class ExplicitScheme<CayleyMap>;
+template class ExplicitScheme<ExpMap>;
+template Vector6 explicit_dep_residual<CayleyMap>(const Discretisation&, double,
+                                                  const std::vector<Se3>&, const std::vector<Se3>&,
+                                                  int, double, const Vector6&, Matrix6*);
+template Vector6 explicit_dep_residual<ExpMap>(const Discretisation&, double,
+                                               const std::vector<Se3>&, const std::vector<Se3>&,
+                                               int, double, const Vector6&, Matrix6*);
+
+}  // namespace liebeam

@@ -1,0 +1,123 @@
+#include "liebeam/integrator.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "integrators/explicit_scheme.hpp"
+
+namespace liebeam {
+
+const char* to_string(Scheme s) {
+  switch (s) {
+    case Scheme::kExplicit: return "explicit";
+  }
+  return "?";
+}
+
+bool parse_scheme(const std::string& s, Scheme* out) {
+  if (s == "explicit") {
+    *out = Scheme::kExplicit;
+    return true;
+  }
+  return false;
+}
+
+void IntegratorOptions::validate() const {
+  auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
+  std::ostringstream os;
+  if (!(std::isfinite(dt) && dt > 0)) {
+    os << "dt = " << dt << " violates dt > 0";
+    fail(os.str());
+  }
+  if (!(std::isfinite(tolerance) && tolerance > 0 && tolerance < 1)) {
+    os << "tolerance = " << tolerance << " violates 0 < tolerance < 1";
+    fail(os.str());
+  }
+  if (max_iterations < 1) {
+    os << "max_iterations = " << max_iterations << " violates max_iterations >= 1";
+    fail(os.str());
+  }
+}
+
+namespace {
+std::string failure_message(long step, const StepStatus& s) {
+  std::ostringstream os;
+  os.precision(3);
+  os << "step " << step << " did not converge";
+  if (!s.message.empty()) os << ": " << s.message;
+  return os.str();
+}
+}  // namespace
+
+StepFailure::StepFailure(long step, StepStatus status)
+    : std::runtime_error(failure_message(step, status)), step_(step), status_(std::move(status)) {}
+
+Integrator::Integrator(Discretisation disc, IntegratorOptions options)
+    : disc_(std::move(disc)), options_(options) {}
+
+const StepStatus& Integrator::step() {
+  StepStatus s = do_step();
+  if (!s.converged) throw StepFailure(steps_, std::move(s));
+  ++steps_;
+  last_status_ = std::move(s);
+  return last_status_;
+}
+
+namespace {
+struct StableEstimate {
+  double dt;
+  const char* branch;
+};
+
+StableEstimate explicit_stable_estimate(const BeamModel& model) {
+  double ell = model.reference.element_lengths.front();
+  for (double l : model.reference.element_lengths) ell = std::min(ell, l);
+  const Vector6& c = model.properties.stiffness;  // GJ, EI2, EI3, EA, GA2, GA3
+  const Vector6& m = model.properties.inertia;    // ρJ1, ρJ2, ρJ3, ρA, ρA, ρA
+  const double l2 = ell * ell;
+  struct Branch {
+    const char* name;
+    double omega2;
+  };
+  const Branch branches[] = {
+      {"axial", 4 * c[3] / (m[3] * l2)},
+      {"torsion", 4 * c[0] / (m[0] * l2)},
+      // rotation about E2 couples with shear along E3 (GA3), and vice versa
+      {"shear-rotation (E2)", 4 * c[5] / (m[3] * l2) + 4 * c[1] / (m[1] * l2) + c[5] / m[1]},
+      {"shear-rotation (E3)", 4 * c[4] / (m[3] * l2) + 4 * c[2] / (m[2] * l2) + c[4] / m[2]},
+  };
+  const Branch* worst = &branches[0];
+  for (const Branch& b : branches)
+    if (b.omega2 > worst->omega2) worst = &b;
+  return {2.0 / std::sqrt(worst->omega2), worst->name};
+}
+}  // namespace
+
+double stable_time_step(const BeamModel& model) {
+  model.validate();
+  return explicit_stable_estimate(model).dt;
+}
+
+std::unique_ptr<Integrator> make_integrator(const BeamModel& model,
+                                            const InitialConditions& initial,
+                                            const IntegratorOptions& options) {
+  options.validate();
+  Discretisation disc(model, options.map);  // validates the model
+  if (options.scheme == Scheme::kExplicit && !options.allow_unstable_time_step) {
+    const StableEstimate est = explicit_stable_estimate(model);
+    if (options.dt > est.dt) {
+      std::ostringstream os;
+      os.precision(4);
+      os << "dt = " << options.dt << " s exceeds the explicit scheme's stable estimate "
+         << est.dt << " s (" << est.branch
+         << " branch); lower dt or set allow_unstable_time_step = true";
+      throw std::invalid_argument(os.str());
+    }
+  }
+  return with_retraction(options.map, [&](auto m) -> std::unique_ptr<Integrator> {
+    using Map = decltype(m);
+    return std::make_unique<ExplicitScheme<Map>>(std::move(disc), initial, options);
+  });
+}
+
+}  // namespace liebeam

@@ -1,0 +1,94 @@
+#include "liebeam/observer.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace liebeam {
+
+void EnergyMonitor::begin(const Integrator& integrator, long planned_steps) {
+  planned_ = planned_steps;
+  last_ = integrator.diagnostics();
+  e0_ = last_.total();
+  j0_ = last_.momentum;
+  e_ref_ = 0;
+  max_abs_error_ = sum_first_ = sum_last_ = 0;
+  n_first_ = n_last_ = 0;
+  dj_angular_ = dj_linear_ = 0;
+  record(integrator);
+}
+
+void EnergyMonitor::observe(const Integrator& integrator) {
+  last_ = integrator.diagnostics();
+  record(integrator);
+}
+
+void EnergyMonitor::record(const Integrator& integrator) {
+  const long k = integrator.steps();
+  const double err = std::abs(last_.total() - e0_);
+  e_ref_ = std::max(e_ref_, std::abs(last_.kinetic + last_.potential));
+  max_abs_error_ = std::max(max_abs_error_, err);
+  // Tenths of the planned run: rows 1..n/10 and the last n/10 rows.
+  const long tenth = std::max(1L, planned_ / 10);
+  if (k >= 1 && k <= tenth) {
+    sum_first_ += err;
+    ++n_first_;
+  }
+  if (k > planned_ - tenth) {
+    sum_last_ += err;
+    ++n_last_;
+  }
+  const Vector6 dj = last_.momentum - j0_;
+  dj_angular_ = std::max(dj_angular_, dj.head<3>().norm());
+  dj_linear_ = std::max(dj_linear_, dj.tail<3>().norm());
+}
+
+void EnergyMonitor::end(const Integrator&, const RunResult&) {}
+
+double EnergyMonitor::mean_rel_error_first_tenth() const {
+  return n_first_ ? sum_first_ / n_first_ / e_ref_ : std::nan("");
+}
+double EnergyMonitor::mean_rel_error_last_tenth() const {
+  return n_last_ ? sum_last_ / n_last_ / e_ref_ : std::nan("");
+}
+
+RunResult run(Integrator& integrator, const RunOptions& options,
+              const std::vector<Observer*>& observers) {
+  using Clock = std::chrono::steady_clock;
+  RunResult result;
+  const double dt = integrator.options().dt;
+  if (!(std::isfinite(options.duration) && options.duration > 0))
+    throw std::invalid_argument("duration = " + std::to_string(options.duration) +
+                                " violates duration > 0");
+  result.planned_steps = std::max(1L, std::lround(options.duration / dt));
+  for (Observer* o : observers) o->begin(integrator, result.planned_steps);
+  const auto start = Clock::now();
+  auto next_report = start + std::chrono::duration<double>(options.progress_interval);
+  for (long k = 0; k < result.planned_steps; ++k) {
+    try {
+      const StepStatus& s = integrator.step();
+      result.max_iterations = std::max(result.max_iterations, s.max_iterations);
+      result.max_residual = std::max(result.max_residual, s.max_residual);
+    } catch (const StepFailure& f) {
+      result.failed = true;
+      result.failure = f.what();
+      result.failed_step = f.step();
+      result.max_residual = std::max(result.max_residual, f.status().max_residual);
+      break;
+    }
+    ++result.steps;
+    for (Observer* o : observers) o->observe(integrator);
+    if (options.progress && (k & 63) == 0) {
+      const auto now = Clock::now();
+      if (now >= next_report) {
+        options.progress(result.steps, result.planned_steps,
+                         std::chrono::duration<double>(now - start).count());
+        next_report = now + std::chrono::duration<double>(options.progress_interval);
+      }
+    }
+  }
+  result.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  for (Observer* o : observers) o->end(integrator, result);
+  return result;
+}
+
+}  // namespace liebeam

@@ -1,0 +1,28 @@
+find_package(GTest REQUIRED)   # libgtest-dev
+include(GoogleTest)
+
+# Shared test helpers (random poses/twists with a printed seed, matchers).
+add_library(liebeam_testing INTERFACE)
+target_include_directories(liebeam_testing INTERFACE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR})
+target_link_libraries(liebeam_testing INTERFACE liebeam::liebeam GTest::gtest GTest::gtest_main)
+
+# One executable per *_test.cpp. Files named *_long_test.cpp get the ctest
+# label "long" (excluded from the default run: ctest -LE long).
+file(GLOB LIEBEAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${LIEBEAM_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE liebeam_testing)
+  target_compile_options(${name} PRIVATE ${LIEBEAM_WARNINGS})
+  if(name MATCHES "_long_test$")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS long TIMEOUT 5400)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit TIMEOUT 900)
+  endif()
+endforeach()
+
+# CLI tests (shell-driven) and the packaging test live in their own files.
+file(GLOB LIEBEAM_TEST_CMAKE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(f ${LIEBEAM_TEST_CMAKE})
+  include(${f})
+endforeach()
