@@ -126,12 +126,15 @@ bool parse_support(const std::string& s, Support* out) {
 
 namespace {
 /// The smallest rotation taking E1 to the unit vector d.
-/// R = I + K + K²/(1 + c), K = (E₁ × d)^, c = E₁·d; a half turn about E₃ for d = −E₁.
+/// R = I + K + K²/(1 + c), K = (E₁ × d)^, c = E₁·d, for c ≥ 0; for c < 0 a
+/// half turn about E₃ first (E₁ → −E₁), then the same formula from −E₁, so
+/// that 1 + c never nears 0.
 Matrix3 rotation_from_e1(const Vector3& d) {
-  const double c = d.x();
-  if (c < -1 + 1e-12) return Vector3(-1, -1, 1).asDiagonal();
-  const Matrix3 K = hat3<double>(Vector3(Vector3::UnitX().cross(d)));
-  return Matrix3::Identity() + K + K * K / (1 + c);
+  const bool flip = d.x() < 0;
+  const Vector3 from = flip ? Vector3(-Vector3::UnitX()) : Vector3(Vector3::UnitX());
+  const Matrix3 K = hat3<double>(Vector3(from.cross(d)));
+  const Matrix3 R = Matrix3::Identity() + K + K * K / (1 + from.dot(d));
+  return flip ? Matrix3(R * Vector3(-1, -1, 1).asDiagonal()) : R;
 }
 }  // namespace
 

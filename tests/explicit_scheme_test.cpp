@@ -149,3 +149,136 @@ INSTANTIATE_TEST_SUITE_P(BothMaps, ExplicitScheme_,
 
 }  // namespace
 }  // namespace liebeam
+
+namespace liebeam {
+namespace {
+
+// A thin steel wire (radius 0.5 mm): the stable-step estimate of
+// stable_time_step() is the real linear stability limit of the scheme:
+// bounded energy just below it, exponential blow-up 20 % above it.
+BeamModel steel_wire(int elements) {
+  BeamModel m;
+  m.reference = ReferenceShape::straight(Vector3::Zero(), Vector3::UnitX(), 1.0, elements);
+  m.properties = BeamProperties::from_section(Section::circle(5e-4),
+                                              Material::from_poisson(7850, 2e11, 0.3));
+  return m;
+}
+
+InitialConditions rough_velocity(int nodes) {
+  InitialConditions ic;
+  for (int a = 0; a < nodes; ++a) {
+    Vector6 t;
+    t << 1e-2 * ((a * 7) % 5 - 2), 1e-2 * ((a * 3) % 7 - 3), 1e-2 * ((a * 5) % 3 - 1),
+        1e-4 * ((a * 11) % 5 - 2), 1e-4 * ((a * 13) % 7 - 3), 1e-4 * ((a * 17) % 3 - 1);
+    ic.body_twists.push_back(t);
+  }
+  return ic;
+}
+
+TEST(StableTimeStep, EstimateIsTheLinearStabilityLimit) {
+  const BeamModel m = steel_wire(16);
+  const double est = stable_time_step(m);
+  // Shear–rotation branch of a 0.5 mm wire: ω ≈ √(κGA/ρJ) ~ 1e7 rad/s.
+  EXPECT_GT(est, 1e-8);
+  EXPECT_LT(est, 1e-6);
+  for (const double factor : {0.9, 1.2}) {
+    IntegratorOptions o;
+    o.dt = factor * est;
+    o.allow_unstable_time_step = true;
+    auto integrator = make_integrator(m, rough_velocity(m.nodes()), o);
+    const auto out = run_steps(*integrator, 20000);
+    if (factor < 1) {
+      ASSERT_FALSE(out.result.failed) << out.result.failure;
+      EXPECT_LT(out.monitor.max_rel_error(), 1e-2);
+    } else {
+      // Unstable: the energy explodes (or a solve fails once it has).
+      EXPECT_TRUE(out.result.failed || out.monitor.max_rel_error() > 1.0);
+    }
+  }
+}
+
+TEST(StableTimeStep, RefusesLargerStepsWithTheEstimateInTheMessage) {
+  const BeamModel m = steel_wire(16);
+  const double est = stable_time_step(m);
+  IntegratorOptions o;
+  o.dt = 1.5 * est;
+  try {
+    make_integrator(m, {}, o);
+    FAIL() << "dt above the stable estimate was accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("stable estimate"), std::string::npos) << msg;
+    std::ostringstream est_text;
+    est_text.precision(4);
+    est_text << est;
+    EXPECT_NE(msg.find(est_text.str()), std::string::npos) << msg;
+    EXPECT_NE(msg.find("shear-rotation"), std::string::npos) << msg;
+  }
+  o.allow_unstable_time_step = true;
+  EXPECT_NO_THROW(make_integrator(m, {}, o));
+}
+
+// A step that cannot reach the tolerance is reported with step, node and
+// residual, and leaves the state untouched.
+TEST(ExplicitSchemeFailure, NonConvergedSolveThrowsAndKeepsState) {
+  auto beam = testing::random_curved_beam(1, 4);
+  IntegratorOptions o;
+  o.dt = 1e-3;
+  o.max_iterations = 1;
+  o.tolerance = 1e-15;
+  auto integrator = make_integrator(beam.model, beam.initial, o);
+  const std::vector<Se3> before = integrator->poses();
+  try {
+    integrator->step();
+    FAIL() << "a one-iteration solve to 1e-15 converged";
+  } catch (const StepFailure& f) {
+    EXPECT_EQ(f.step(), 0);
+    const std::string msg = f.what();
+    EXPECT_NE(msg.find("step 0"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("node"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("residual"), std::string::npos) << msg;
+    EXPECT_GT(f.status().max_residual, o.tolerance);
+  }
+  EXPECT_EQ(integrator->steps(), 0);
+  for (std::size_t a = 0; a < before.size(); ++a) EXPECT_EQ(integrator->poses()[a].r, before[a].r);
+}
+
+// Cantilever under a slowly ramped tip force: the beam oscillates about its
+// static equilibrium, so the time average of the tip deflection converges to
+// the Timoshenko closed form δ = PL³/(3EI) + PL/(κGA) (small load: the
+// geometric correction is O((PL²/EI)²) ≈ 1e-4 here), at second order in ℓ.
+TEST(ExplicitSchemeCantilever, MeanTipDeflectionMatchesTimoshenko) {
+  const double L = 10, P = 0.03;
+  BeamProperties props = spaghetti_properties();
+  props.stiffness[4] = props.stiffness[5] = 2e3;  // make shear visible: PL/GA = 1.5 % of δ
+  const double EI = props.stiffness[1], GA = props.stiffness[4];
+  const double exact = P * L * L * L / (3 * EI) + P * L / GA;
+  double err[2];
+  for (int k = 0; k < 2; ++k) {
+    BeamModel m;
+    m.reference = ReferenceShape::straight(Vector3::Zero(), Vector3::UnitX(), L, 5 << k);
+    m.properties = props;
+    m.start = Support::kClamped;
+    m.loads.push_back(Load{Load::Kind::kForce, -1, Vector3(0, 0, -P), TimeProfile::ramp(0, 200)});
+    IntegratorOptions o;
+    o.dt = 0.8 * stable_time_step(m);
+    auto integrator = make_integrator(m, {}, o);
+    // Ramp over ~11 fundamental periods (T₁ ≈ 17.9 s), then average over 400 s.
+    while (integrator->time() < 200) integrator->step();
+    double sum = 0;
+    long n = 0;
+    while (integrator->time() < 600) {
+      integrator->step();
+      sum += -integrator->poses().back().r.z();
+      ++n;
+    }
+    err[k] = std::abs(sum / n - exact) / exact;
+  }
+  // Measured: 1.0 % (5 elements) and 0.25 % (10 elements), ratio 4.0.
+  EXPECT_LT(err[1], 5e-3) << err[0] << " " << err[1];
+  EXPECT_GT(err[0] / err[1], 3.5) << err[0] << " " << err[1];
+  EXPECT_LT(err[0] / err[1], 4.5) << err[0] << " " << err[1];
+}
+
+}  // namespace
+}  // namespace liebeam
