@@ -215,11 +215,15 @@ void ExplicitScheme<Map>::update_stress(const std::vector<Se3>& g, double* poten
   double V = 0;
   for (int e = 0; e < d.elements(); ++e) {
     const double l = d.element_length(e);
-    const Vector6 eta = discrete_strain<Map, double>(g[e], g[e + 1], l);
+    const Se3 h = g[e].inverse() * g[e + 1];
+    const Vector6 eta = Map::tau_inv(h) / l;
     const Vector6 lambda = d.stress(e, eta);
     V += d.element_energy(e, eta);
     stress_left_[e] = Map::dtau_inv_transpose_times(Vector6(l * eta), lambda);
-    stress_right_[e] = Map::dtau_inv_transpose_times(Vector6(-l * eta), lambda);
+    // dτ⁻¹_{−x}ᵀλ = Ad_{τ(x)}ᵀ dτ⁻¹_xᵀλ (identity (1) of retraction.hpp), with
+    // τ(x) = h: the two nodes' terms then cancel in the momentum balance to
+    // round-off of one product, whatever the accuracy of τ⁻¹.
+    stress_right_[e] = coadjoint<double>(h, stress_left_[e]);
   }
   *potential = V;
 }
@@ -313,8 +317,12 @@ StepStatus ExplicitScheme<Map>::do_step() {
   // Commit: g^{j+1} = g^j τ(Δt ξ^j), π^− = dτ⁻¹_{−Δtξ}ᵀ 𝕁ξ, strains of g^{j+1}.
   for (int a = 0; a <= N; ++a) {
     const Vector6 x = dt * xi_next_[a];
-    g_next_[a] = g_[a] * Map::tau(x);
-    pi_minus_[a] = Map::dtau_inv_transpose_times(Vector6(-x), Vector6(d.inertia().cwiseProduct(xi_next_[a])));
+    const Se3 step = Map::tau(x);
+    g_next_[a] = g_[a] * step;
+    // π^− = dτ⁻¹_{−x}ᵀ𝕁ξ = Ad_{τ(x)}ᵀ dτ⁻¹_xᵀ𝕁ξ (identity (1)); the second form
+    // makes Ad*_{g^{j+1}⁻¹} π^− = Ad*_{g^j⁻¹} dτ⁻¹_xᵀ𝕁ξ hold to one rounding.
+    pi_minus_[a] = coadjoint<double>(
+        step, Map::dtau_inv_transpose_times(x, Vector6(d.inertia().cwiseProduct(xi_next_[a]))));
   }
   // External work, trapezoidal in the load along the discrete path.
   work_prev_ = work_;
