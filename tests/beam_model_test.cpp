@@ -73,7 +73,7 @@ TEST(BeamProperties, RejectsNonPositiveConstantsByName) {
 }
 
 TEST(ReferenceShape, StraightFrameTakesE1ToTheDirection) {
-  for (const Vector3 d : {Vector3(1, 0, 0), Vector3(0, 1, 1), Vector3(-1, 0, 0), Vector3(-1, 1e-9, 0)}) {
+  for (const Vector3& d : {Vector3(1, 0, 0), Vector3(0, 1, 1), Vector3(-1, 0, 0), Vector3(-1, 1e-9, 0)}) {
     const ReferenceShape s = ReferenceShape::straight(Vector3(1, 2, 3), d, 4.0, 8);
     ASSERT_EQ(s.poses.size(), 9u);
     EXPECT_NEAR(s.length(), 4.0, kTol);

@@ -148,10 +148,12 @@ Vector6T<T> coadjoint_inverse(const Se3T<T>& g, const Vector6T<T>& mu) {
   return twist<T>(g.R * mu.template head<3>() + g.r.cross(Rp), Rp);
 }
 
-/// Ad*_g μ = Ad_gᵀ μ (spatial → body for g the body pose).
+/// Ad*_g μ = Ad_gᵀ μ = (Rᵀ(π − r × p), Rᵀ p) for μ = (π, p) (spatial → body
+/// for g the body pose).
 template <typename T>
 Vector6T<T> coadjoint(const Se3T<T>& g, const Vector6T<T>& mu) {
-  return g.Ad().transpose() * mu;
+  const Vector3T<T> p = mu.template tail<3>();
+  return twist<T>(g.R.transpose() * (mu.template head<3>() - g.r.cross(p)), g.R.transpose() * p);
 }
 
 /// Rotation vector θ a of R (inverse of Rodrigues), robust near 0 and π.
