@@ -120,9 +120,10 @@ Vector3T<T> so3_log(const Matrix3T<T>& R) {
     // θ < ~0.1: θ/sinθ = asin(s)/s, a series in s².
     return detail::horner(s2, detail::kAsinc) * s_axis;
   }
-  const T s = sqrt(s2);
-  const T theta = atan2(s, c);
-  if (c > T(-0.99)) return (theta / s) * s_axis;
+  if (c > T(-0.99)) {
+    const T s = sqrt(s2);
+    return (atan2(s, c) / s) * s_axis;
+  }
   // Near π: sinθ is small and inaccurate as a direction; read the axis from
   // the symmetric part (R + Rᵀ)/2 − c I = (1 − c) a aᵀ.
   const Matrix3T<T> B = (R + R.transpose()) / T(2) - c * Matrix3T<T>::Identity();
