@@ -1,0 +1,70 @@
+// "No allocation inside a step": a replaced global operator new counts heap
+// allocations while the explicit scheme steps (both maps, loads, supports,
+// and the energy/momentum diagnostic that observers call every step).
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "liebeam/integrator.hpp"
+#include "testing/beams.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+// Replacing the global allocation functions is the point here; GCC's
+// heuristic takes the malloc/free pair inside them for a mismatch.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+
+namespace liebeam {
+namespace {
+
+class NoAllocation : public ::testing::TestWithParam<RetractionKind> {};
+
+TEST_P(NoAllocation, StepAndDiagnosticsDoNotTouchTheHeap) {
+  auto beam = testing::random_curved_beam(9, 12);
+  beam.model.start = Support::kPinned;
+  beam.model.end = Support::kClamped;
+  beam.model.loads.push_back(Load{Load::Kind::kGravity, 0, Vector3(0, 0, -1), TimeProfile::constant()});
+  beam.model.loads.push_back(
+      Load{Load::Kind::kForce, 5, Vector3(1, 0, 0), TimeProfile::table({0, 0.05, 0.1}, {0, 1, 0})});
+  IntegratorOptions o;
+  o.map = GetParam();
+  o.dt = 1e-3;
+  auto integrator = make_integrator(beam.model, beam.initial, o);
+  integrator->step();  // warm-up
+  const long before = g_allocations.load();
+  double sink = 0;
+  for (int k = 0; k < 200; ++k) {
+    integrator->step();
+    sink += integrator->diagnostics().total();
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(std::isfinite(sink));
+  // The counter works: a vector allocates.
+  const long probe = g_allocations.load();
+  std::vector<double> v(10);
+  EXPECT_GT(g_allocations.load(), probe);
+}
+
+INSTANTIATE_TEST_SUITE_P(BothMaps, NoAllocation,
+                         ::testing::Values(RetractionKind::kCayley, RetractionKind::kExp),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
+
+}  // namespace
+}  // namespace liebeam
