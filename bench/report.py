@@ -1,0 +1,221 @@
+#!/usr/bin/env python3
+"""Figures table from Google Benchmark JSON output (bench/*_bench).
+
+Reads one or more files written with --benchmark_out=FILE
+--benchmark_out_format=json (or --benchmark_format=json on stdout) and prints,
+for the explicit scheme, the CPU time per node-step for each N and map and its
+ratio to the baseline measured in the same binary (default: one 6x6 LU solve).
+
+    python3 bench/report.py build/bench/results/*.json
+    python3 bench/report.py --format markdown --commit abc123 FILE.json
+
+Standard library only. With --benchmark_repetitions, the median aggregate is
+used when present, else the mean of the repetitions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections import defaultdict
+
+STEP_RE = re.compile(r"^BM_ExplicitStep/(?P<map>[A-Za-z0-9_]+)/(?:N:)?(?P<n>\d+)$")
+BASELINES = {  # --baseline key: (benchmark name, label, ratio column header)
+    "lu6": ("BM_Baseline_Lu6", "6x6 LU solve", "xLU6"),
+    "cayley": ("BM_Baseline_Cayley", "Cayley map eval", "xCay"),
+}
+TO_NS = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}
+
+
+def load(paths: list[str]) -> tuple[dict, list[dict]]:
+    context: dict = {}
+    runs: list[dict] = []
+    for path in paths:
+        try:
+            with (sys.stdin if path == "-" else open(path, encoding="utf-8")) as f:
+                data = json.load(f)
+        except (OSError, json.JSONDecodeError) as e:
+            raise SystemExit(f"report.py: cannot read {path}: {e}")
+        context = context or data.get("context", {})
+        runs.extend(data.get("benchmarks", []))
+    return context, runs
+
+
+def summarise(runs: list[dict]) -> dict[str, dict]:
+    """One record per run_name: median aggregate if any, else mean of iterations."""
+    medians: dict[str, dict] = {}
+    iterations: dict[str, list[dict]] = defaultdict(list)
+    for r in runs:
+        if r.get("error_occurred"):
+            name = r.get("run_name", r["name"])
+            medians[name] = {"error": r.get("error_message", "error")}
+            continue
+        name = r.get("run_name", r["name"])
+        if r.get("run_type") == "aggregate":
+            if r.get("aggregate_name") == "median":
+                medians[name] = r
+        else:
+            iterations[name].append(r)
+    out: dict[str, dict] = {}
+    for name, rs in iterations.items():
+        mean = dict(rs[0])
+        for key in ("cpu_time", "real_time", "items_per_second", "newton_max_iters"):
+            vals = [x[key] for x in rs if key in x]
+            if vals:
+                mean[key] = sum(vals) / len(vals)
+        out[name] = mean
+    out.update(medians)
+    return out
+
+
+def cpu_ns(r: dict) -> float:
+    return r["cpu_time"] * TO_NS[r.get("time_unit", "ns")]
+
+
+def ns_per_node_step(r: dict) -> float:
+    if r.get("items_per_second"):
+        return 1e9 / r["items_per_second"]
+    return cpu_ns(r) / r["nodes"]
+
+
+def machine_line(ctx: dict) -> str:
+    caches = ", ".join(
+        f"L{c['level']}{'d' if c['type'] == 'Data' else ''} {c['size'] // 1024} KiB"
+        for c in ctx.get("caches", [])
+        if c.get("type") in ("Data", "Unified")
+    )
+    parts = [
+        ctx.get("host_name", "?"),
+        f"{ctx.get('num_cpus', '?')} CPUs @ {ctx.get('mhz_per_cpu', '?')} MHz",
+    ]
+    if caches:
+        parts.append(caches)
+    if "load_avg" in ctx:
+        parts.append("load " + " ".join(f"{x:.2f}" for x in ctx["load_avg"]))
+    parts.append(ctx.get("date", ""))
+    return "; ".join(p for p in parts if p)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="+", help="Google Benchmark JSON files ('-' = stdin)")
+    ap.add_argument("--baseline", choices=sorted(BASELINES), default="lu6")
+    ap.add_argument("--format", choices=("text", "markdown"), default="text")
+    ap.add_argument("--commit", default="", help="commit id to print with the figures")
+    args = ap.parse_args()
+
+    ctx, runs = load(args.files)
+    recs = summarise(runs)
+
+    table: dict[int, dict[str, dict]] = defaultdict(dict)
+    maps: list[str] = []
+    errors: list[str] = []
+    for name, r in recs.items():
+        m = STEP_RE.match(name)
+        if not m:
+            continue
+        if "error" in r:
+            errors.append(f"{name}: {r['error']}")
+            continue
+        table[int(m["n"])][m["map"]] = r
+        if m["map"] not in maps:
+            maps.append(m["map"])
+    maps.sort(key=lambda s: (s != "cayley", s))
+    if not table:
+        print("report.py: no BM_ExplicitStep results in the input", file=sys.stderr)
+        for e in errors:
+            print("  " + e, file=sys.stderr)
+        return 1
+
+    base_name, base_label, ratio_name = BASELINES[args.baseline]
+    base = recs.get(base_name)
+    base_ns = cpu_ns(base) if base and "error" not in base else None
+    other = [(k, v) for k, v in BASELINES.items() if k != args.baseline]
+    others = []
+    for _, (nm, label, _) in other:
+        r = recs.get(nm)
+        if r and "error" not in r:
+            others.append(f"{label} {cpu_ns(r):.1f} ns")
+
+    md = args.format == "markdown"
+    title = "explicit scheme, CPU time per node-step"
+    if args.commit:
+        title += f" (commit {args.commit})"
+    lines = [f"**{title}**" if md else title, "machine: " + machine_line(ctx)]
+    if base_ns is not None:
+        line = f"baseline: {base_label} {base_ns:.1f} ns"
+        if others:
+            line += " (also: " + ", ".join(others) + ")"
+        lines.append(line)
+    print(("\n\n" if md else "\n").join(lines))
+    if md:
+        print()
+
+    ratio_hdr = ratio_name if base_ns is not None else ""
+    has_iters = any("newton_max_iters" in r for row in table.values() for r in row.values())
+    if md:
+        hdr = ["N", "nodes"]
+        for mp in maps:
+            hdr.append(f"{mp} ns/node-step")
+            if base_ns is not None:
+                hdr.append(f"{mp} {ratio_hdr}")
+            if has_iters:
+                hdr.append(f"{mp} Newton")
+        if "cayley" in maps and "exp" in maps:
+            hdr.append("exp/cayley")
+        print("| " + " | ".join(hdr) + " |")
+        print("|" + "|".join("---:" for _ in hdr) + "|")
+    else:
+        cols = "     N  nodes"
+        for mp in maps:
+            cols += f" | {mp + ' ns':>10}" + (f" {ratio_hdr:>6}" if base_ns is not None else "")
+            cols += f" {'newton':>6}" if has_iters else ""
+        if "cayley" in maps and "exp" in maps:
+            cols += " | exp/cay"
+        print(cols)
+        print("-" * len(cols))
+
+    for n in sorted(table):
+        row = table[n]
+        nodes = next(iter(row.values())).get("nodes", n + 1)
+        cells = [f"{n}", f"{int(nodes)}"]
+        text = f"{n:6d} {int(nodes):6d}"
+        for mp in maps:
+            r = row.get(mp)
+            if r is None:
+                cells += ["-"] * (1 + (base_ns is not None) + has_iters)
+                text += f" | {'-':>10}" + (f" {'-':>6}" if base_ns is not None else "")
+                text += f" {'-':>6}" if has_iters else ""
+                continue
+            v = ns_per_node_step(r)
+            cells.append(f"{v:.1f}")
+            text += f" | {v:10.1f}"
+            if base_ns is not None:
+                cells.append(f"{v / base_ns:.1f}")
+                text += f" {v / base_ns:6.1f}"
+            if has_iters:
+                it = r.get("newton_max_iters")
+                cells.append(f"{it:.2f}" if it is not None else "-")
+                text += f" {it:6.2f}" if it is not None else f" {'-':>6}"
+        if "cayley" in maps and "exp" in maps:
+            if "cayley" in row and "exp" in row:
+                q = ns_per_node_step(row["exp"]) / ns_per_node_step(row["cayley"])
+                cells.append(f"{q:.2f}")
+                text += f" | {q:7.2f}"
+            else:
+                cells.append("-")
+                text += f" | {'-':>7}"
+        print(("| " + " | ".join(cells) + " |") if md else text)
+
+    if has_iters:
+        note = "newton = mean over steps of the largest per-node Newton iteration count"
+        print(("\n" + note) if md else note)
+    for e in errors:
+        print("ERROR " + e, file=sys.stderr)
+    return 1 if errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
