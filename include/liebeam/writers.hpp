@@ -1,0 +1,158 @@
+#pragma once
+/// @file writers.hpp
+/// Observers that write a run to files: energy.csv, trajectory.csv and
+/// summary.json. They read the Integrator interface only (diagnostics(),
+/// poses(), options()) and never know which scheme ran.
+///
+/// Files are block-buffered (1 MiB) so that the stepping loop pays only for
+/// the formatting; they are flushed in end(), which run() calls also after a
+/// failed step, so what was written stays a valid, complete CSV. Numbers are
+/// written with 17 significant digits ("%.17g": doubles round-trip exactly).
+///
+/// A writer never throws from observe() or end(): an I/O error is remembered
+/// and reported by ok() / error() (the constructor throws std::runtime_error
+/// when the file cannot be opened).
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "liebeam/observer.hpp"
+
+namespace liebeam {
+
+namespace detail {
+/// A buffered output file that remembers its first error.
+class OutputFile {
+ public:
+  /// Opens `path` for writing; throws std::runtime_error "cannot write <path>: <reason>".
+  explicit OutputFile(const std::string& path);
+  ~OutputFile();
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+
+  void write(const char* data, size_t size);
+  void write(const std::string& s) { write(s.data(), s.size()); }
+  /// Flushes to the OS; records an error if that fails.
+  void flush();
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::unique_ptr<char[]> buffer_;
+  std::string error_;
+};
+}  // namespace detail
+
+/// energy.csv: one row at step 0 and every `every` steps,
+/// <pre>
+///   t,kinetic,potential,external_work,total,linear_x,linear_y,linear_z,angular_x,angular_y,angular_z
+/// </pre>
+/// from Integrator::diagnostics(); total = kinetic + potential − external_work,
+/// momenta the discrete momentum map (angular about the origin).
+class EnergyCsvWriter final : public Observer {
+ public:
+  static constexpr const char* kHeader =
+      "t,kinetic,potential,external_work,total,linear_x,linear_y,linear_z,angular_x,angular_y,"
+      "angular_z";
+
+  /// `every` ≥ 1 (std::invalid_argument otherwise).
+  EnergyCsvWriter(const std::string& path, long every);
+
+  void begin(const Integrator& integrator, long planned_steps) override;
+  void observe(const Integrator& integrator) override;
+  void end(const Integrator& integrator, const RunResult& result) override;
+
+  long rows() const { return rows_; }
+  bool ok() const { return file_.ok(); }
+  const std::string& error() const { return file_.error(); }
+
+ private:
+  void row(const Integrator& integrator);
+
+  detail::OutputFile file_;
+  long every_;
+  long rows_ = 0;
+};
+
+/// trajectory.csv: at step 0 and every `every` steps, one row per node,
+/// <pre>  t,node,x,y,z,rx,ry,rz  </pre>
+/// with (x, y, z) the node position r_a and (rx, ry, rz) its rotation vector
+/// so3_log(R_a) (angle ≤ π), both in the spatial frame.
+class TrajectoryCsvWriter final : public Observer {
+ public:
+  static constexpr const char* kHeader = "t,node,x,y,z,rx,ry,rz";
+
+  TrajectoryCsvWriter(const std::string& path, long every);
+
+  void begin(const Integrator& integrator, long planned_steps) override;
+  void observe(const Integrator& integrator) override;
+  void end(const Integrator& integrator, const RunResult& result) override;
+
+  bool ok() const { return file_.ok(); }
+  const std::string& error() const { return file_.error(); }
+
+ private:
+  void rows(const Integrator& integrator);
+
+  detail::OutputFile file_;
+  long every_;
+};
+
+/// summary.json of a run (hand-written JSON; numbers with 17 significant
+/// digits, NaN and ±inf as null):
+/// <pre>
+/// { "status": "ok" | "failed", "failure": null | "message",
+///   "scheme", "map", "elements", "nodes", "dt", "duration", "time",
+///   "steps", "planned_steps", "wall_seconds",
+///   "energy":   { "initial", "final", "reference", "max_rel_error",
+///                 "mean_rel_error_first_tenth", "mean_rel_error_last_tenth" },
+///   "momentum": { "linear_initial": [3], "angular_initial": [3],
+///                 "linear_max_abs_change", "angular_max_abs_change" },
+///   "solver":   { "tolerance", "max_residual", "max_iterations",
+///                 "failed_steps", "failed_step" },
+///   "nodes_final": [[x, y, z], ...] }
+/// </pre>
+/// `duration` is the requested simulated time, `time` the time reached.
+/// Energy and momentum come from `monitor` (which must have observed the
+/// same run), the solver figures from `result`.
+std::string summary_json(const Integrator& integrator, const EnergyMonitor& monitor,
+                         const RunResult& result, double duration);
+
+/// Writes summary.json at end() (and a provisional one with
+/// "status": "running" at begin(), so that the folder is never without one).
+/// Put it after `monitor` in the observer list: it reads the monitor's
+/// figures in end().
+class SummaryJsonWriter final : public Observer {
+ public:
+  SummaryJsonWriter(std::string path, const EnergyMonitor& monitor, double duration);
+
+  void begin(const Integrator& integrator, long planned_steps) override;
+  void observe(const Integrator&) override {}
+  void end(const Integrator& integrator, const RunResult& result) override;
+
+  /// The JSON written by end() (empty before).
+  const std::string& json() const { return json_; }
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+
+ private:
+  void write(const std::string& text);
+
+  std::string path_;
+  const EnergyMonitor& monitor_;
+  double duration_;
+  std::string json_;
+  std::string error_;
+};
+
+/// JSON string literal of s (quotes, backslash and control characters escaped).
+std::string json_quote(const std::string& s);
+/// A JSON number with 17 significant digits, or null for NaN / ±inf.
+std::string json_number(double x);
+
+}  // namespace liebeam

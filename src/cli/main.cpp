@@ -1,0 +1,256 @@
+/// @file main.cpp
+/// The liebeam command-line tool.
+///
+/// <pre>
+///   liebeam simulate [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
+///   liebeam example [NAME] [--list]
+///   liebeam --version
+/// </pre>
+/// Exit codes: 0 success; 1 unexpected error (I/O failure while writing,
+/// internal error); 2 bad input (config error, unknown option, a time step
+/// above the stable estimate, an output folder that cannot be created);
+/// 3 solver failure (a step did not converge: the files written so far stay
+/// valid and summary.json says "failed"). Errors are one line on stderr,
+/// starting "liebeam: error: ".
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "liebeam/config.hpp"
+#include "liebeam/integrator.hpp"
+#include "liebeam/observer.hpp"
+#include "liebeam/version.hpp"
+#include "liebeam/writers.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitSolverFailure = 3;
+
+std::string one_line(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+int error(const std::string& message, int code) {
+  std::fflush(stdout);
+  std::cerr << "liebeam: error: " << one_line(message) << std::endl;
+  return code;
+}
+
+std::string seconds_text(double s) {
+  char buf[32];
+  if (s < 100)
+    std::snprintf(buf, sizeof buf, "%.1f s", s);
+  else if (s < 6000)
+    std::snprintf(buf, sizeof buf, "%.0f min %02.0f s", std::floor(s / 60), std::fmod(s, 60));
+  else
+    std::snprintf(buf, sizeof buf, "%.1f h", s / 3600);
+  return buf;
+}
+
+/// Progress line on stderr: rewritten in place on a terminal, one line per
+/// report otherwise (logs).
+struct Progress {
+  bool tty = isatty(STDERR_FILENO) != 0;
+  bool printed = false;
+
+  void report(long done, long planned, double elapsed) {
+    const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0;
+    const double eta = rate > 0 ? static_cast<double>(planned - done) / rate : 0;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "liebeam: step %ld/%ld (%.0f%%), %.0f steps/s, ETA %s", done,
+                  planned, 100.0 * static_cast<double>(done) / static_cast<double>(planned),
+                  rate, seconds_text(eta).c_str());
+    if (tty)
+      std::fprintf(stderr, "\r%-78s", buf);
+    else
+      std::fprintf(stderr, "%s\n", buf);
+    std::fflush(stderr);
+    printed = true;
+  }
+  void finish() {
+    if (tty && printed) std::fprintf(stderr, "\r%-78s\r", "");
+  }
+};
+
+struct SimulateArgs {
+  std::string config;
+  std::vector<std::string> sets;
+  std::string out;
+  bool json = false;
+  bool quiet = false;
+};
+
+int simulate(const SimulateArgs& args) {
+  using liebeam::ConfigError;
+  namespace fs = std::filesystem;
+
+  // Config: a file, or the built-in default.
+  liebeam::SimulationConfig cfg;
+  std::string source;
+  try {
+    if (args.config.empty()) {
+      source = std::string(liebeam::kDefaultExample) + " (built-in)";
+      cfg = liebeam::parse_config(liebeam::example_config(liebeam::kDefaultExample), source,
+                                  args.sets);
+    } else {
+      source = args.config;
+      cfg = liebeam::load_config(args.config, args.sets);
+    }
+  } catch (const ConfigError& e) {
+    return error(e.what(), kExitBadInput);
+  }
+  if (!args.out.empty()) cfg.output.dir = args.out;
+
+  // The model, checked once more by the integrator (stable time step).
+  std::unique_ptr<liebeam::Integrator> integrator;
+  try {
+    integrator = liebeam::make_integrator(cfg.model, cfg.initial, cfg.integrator);
+  } catch (const std::invalid_argument& e) {
+    return error(source + ": " + e.what(), kExitBadInput);
+  }
+
+  // Output folder and files.
+  const fs::path dir(cfg.output.dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    return error("cannot create output directory '" + cfg.output.dir + "'" +
+                     (ec ? ": " + ec.message() : std::string()),
+                 kExitBadInput);
+  std::unique_ptr<liebeam::EnergyCsvWriter> energy;
+  std::unique_ptr<liebeam::TrajectoryCsvWriter> trajectory;
+  try {
+    energy = std::make_unique<liebeam::EnergyCsvWriter>((dir / "energy.csv").string(),
+                                                        cfg.output.every);
+    trajectory = std::make_unique<liebeam::TrajectoryCsvWriter>(
+        (dir / "trajectory.csv").string(), cfg.output.every);
+  } catch (const std::runtime_error& e) {
+    return error(e.what(), kExitBadInput);
+  }
+  liebeam::EnergyMonitor monitor;
+  liebeam::SummaryJsonWriter summary((dir / "summary.json").string(), monitor, cfg.duration);
+
+  Progress progress;
+  liebeam::RunOptions options;
+  options.duration = cfg.duration;
+  if (!args.quiet)
+    options.progress = [&progress](long done, long planned, double elapsed) {
+      progress.report(done, planned, elapsed);
+    };
+  const liebeam::RunResult result = liebeam::run(
+      *integrator, options, {&monitor, energy.get(), trajectory.get(), &summary});
+  progress.finish();
+
+  if (args.json) {
+    std::cout << summary.json();
+    std::cout.flush();
+  }
+  for (const std::string* e : {&energy->error(), &trajectory->error(), &summary.error()})
+    if (!e->empty()) return error(*e, kExitInternal);
+
+  if (result.failed)
+    return error("solver failure: " + result.failure + "; the files in " + cfg.output.dir +
+                     " are valid up to step " + std::to_string(result.steps),
+                 kExitSolverFailure);
+
+  if (!args.quiet) {
+    const double rate =
+        result.wall_seconds > 0 ? static_cast<double>(result.steps) / result.wall_seconds : 0;
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "liebeam: %ld steps (t = %.6g) in %.3g s (%.0f steps/s); energy max rel "
+                  "error %.3g; momentum change linear %.3g, angular %.3g; output in %s",
+                  result.steps, integrator->time(), result.wall_seconds, rate,
+                  monitor.max_rel_error(), monitor.linear_max_abs_change(),
+                  monitor.angular_max_abs_change(), cfg.output.dir.c_str());
+    std::cerr << buf << std::endl;
+  }
+  return kExitOk;
+}
+
+int example(const std::string& name, bool list) {
+  if (list || name.empty()) {
+    for (const std::string& n : liebeam::example_names()) std::cout << n << "\n";
+    return kExitOk;
+  }
+  try {
+    std::cout << liebeam::example_config(name);
+  } catch (const liebeam::ConfigError& e) {
+    return error(e.what(), kExitBadInput);
+  }
+  return kExitOk;
+}
+
+int run_cli(int argc, char** argv) {
+  CLI::App app{"liebeam: geometrically exact beams and strings on SE(3)", "liebeam"};
+  app.set_version_flag("--version", std::string("liebeam ") + LIEBEAM_VERSION_STRING);
+  app.footer(
+      "Exit codes: 0 success, 2 bad input (config, option, time step), 3 solver failure,\n"
+      "1 I/O or internal error. Built-in configs: liebeam example --list");
+
+  SimulateArgs sim_args;
+  CLI::App* sim = app.add_subcommand("simulate", "Run a simulation (no CONFIG: the built-in " +
+                                                     std::string(liebeam::kDefaultExample) +
+                                                     " example)");
+  sim->add_option("config", sim_args.config, "TOML config file");
+  sim->add_option("--set", sim_args.sets,
+                  "Override a config key: key.path=value (a TOML value; bare words are "
+                  "strings). Repeatable.")
+      ->allow_extra_args(false)
+      ->type_name("KEY=VALUE");
+  sim->add_option("--out", sim_args.out, "Output directory (overrides output.dir)")
+      ->type_name("DIR");
+  sim->add_flag("--json", sim_args.json, "Print summary.json to stdout");
+  sim->add_flag("--quiet,-q", sim_args.quiet, "No progress and no end report on stderr");
+
+  std::string example_name;
+  bool list = false;
+  CLI::App* ex = app.add_subcommand("example", "Print a built-in config (runnable as printed)");
+  ex->add_option("name", example_name, "Example name (see --list)");
+  ex->add_flag("--list", list, "List the example names");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    return error(std::string(e.what()) + " (run 'liebeam --help')", kExitBadInput);
+  }
+  if (sim->parsed()) return simulate(sim_args);
+  if (ex->parsed()) return example(example_name, list);
+  return error("a command is required: simulate or example (run 'liebeam --help')",
+               kExitBadInput);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run_cli(argc, argv);
+  } catch (const liebeam::ConfigError& e) {
+    return error(e.what(), kExitBadInput);
+  } catch (const std::invalid_argument& e) {
+    return error(e.what(), kExitBadInput);
+  } catch (const std::exception& e) {
+    return error(std::string("internal error: ") + e.what(), kExitInternal);
+  } catch (...) {
+    return error("internal error (unknown exception)", kExitInternal);
+  }
+}

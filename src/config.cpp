@@ -1,0 +1,1121 @@
+/// @file config.cpp
+/// TOML configuration → SimulationConfig (include/liebeam/config.hpp).
+///
+/// Every table and key is checked against a fixed schema (kSchema below);
+/// every value is type-checked, range-checked and must be finite; a key that
+/// the chosen variant does not use (beam.radius with shape = "straight", say)
+/// is an error, not silently ignored. Every error is one line,
+/// "file:line:column: message naming the key", thrown as ConfigError.
+///
+/// Keys and defaults (names are interface):
+/// <pre>
+///   [beam]        shape = "straight" | "arc" | "nodes"          (default "straight")
+///                 length [m] > 0, elements ≥ 1                  (straight, arc)
+///                 origin = [0,0,0]                              (straight, arc)
+///                 direction = [1,0,0]                           (straight)
+///                 radius > 0, angle_deg ∈ (0, 360]              (arc; two of length, radius, angle_deg)
+///                 tangent = [1,0,0]                             (arc: initial unit tangent)
+///                 toward_center                                 (arc; default: the E₂ axis of the
+///                                                                smallest rotation taking E₁ to tangent,
+///                                                                [0,1,0] for the default tangent)
+///                 nodes = [{position = [..], rotation_vector = [0,0,0]}, ...]   (nodes; ≥ 2)
+///   [beam.section]   type = "circle" (radius) | "rectangle" (width, height)
+///                    | "explicit" (area, I2, I3, torsion_constant = I2 + I3)
+///   [beam.material]  density, young, shear_modulus | poisson (exactly one), shear_coefficient = 1
+///   [beam.stiffness] EA, GA, GJ, EI; EI2/EI3, GA2/GA3 override EI, GA per axis
+///   [beam.inertia]   rhoA, rhoJ = [torsion, bending₂, bending₃]
+///   [boundary]    start = "free", end = "free"  ("free" | "pinned" | "clamped")
+///   [[loads]]     type = "force" | "moment" | "gravity", vector (spatial),
+///                 node = "start" | "end" | index (not for gravity),
+///                 profile = "constant" | "ramp" (times = [t0, t1]) | "table" (times, values)
+///   [initial]     velocity = [0,0,0], angular_velocity = [0,0,0] (spatial),
+///                 or twists = [[ωx,ωy,ωz,vx,vy,vz], ...] (body twists, one per node)
+///   [integrator]  scheme = "explicit", map = "cayley" | "exp" (default "cayley"),
+///                 dt = 1e-4, duration (required), tolerance = 1e-13,
+///                 max_iterations = 20, allow_unstable_time_step = false
+///   [output]      dir = "out", every = 1
+/// </pre>
+
+#include "liebeam/config.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <initializer_list>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+namespace liebeam {
+namespace {
+
+// ------------------------------------------------------------------ schema
+
+/// The known tables and keys. kArrayOfTables: [[loads]], beam.nodes.
+struct Schema {
+  enum Kind { kValue, kTable, kArrayOfTables };
+  Kind kind = kValue;
+  std::vector<std::pair<std::string, Schema>> children;
+
+  const Schema* find(std::string_view name) const {
+    for (const auto& [k, s] : children)
+      if (k == name) return &s;
+    return nullptr;
+  }
+};
+
+Schema values(std::initializer_list<const char*> names) {
+  Schema s;
+  s.kind = Schema::kTable;
+  for (const char* n : names) s.children.emplace_back(n, Schema{});
+  return s;
+}
+
+Schema with(Schema s, std::string name, Schema child) {
+  s.children.emplace_back(std::move(name), std::move(child));
+  return s;
+}
+
+Schema array_of(Schema s) {
+  s.kind = Schema::kArrayOfTables;
+  return s;
+}
+
+const Schema& schema() {
+  static const Schema root = [] {
+    Schema beam = values({"length", "elements", "shape", "origin", "direction", "radius",
+                          "angle_deg", "tangent", "toward_center"});
+    beam = with(beam, "nodes", array_of(values({"position", "rotation_vector"})));
+    beam = with(beam, "section",
+                values({"type", "radius", "width", "height", "area", "I2", "I3",
+                        "torsion_constant"}));
+    beam = with(beam, "material",
+                values({"density", "young", "shear_modulus", "poisson", "shear_coefficient"}));
+    beam = with(beam, "stiffness", values({"EA", "GA", "GJ", "EI", "EI2", "EI3", "GA2", "GA3"}));
+    beam = with(beam, "inertia", values({"rhoA", "rhoJ"}));
+    Schema r;
+    r.kind = Schema::kTable;
+    r.children.emplace_back("beam", beam);
+    r.children.emplace_back("boundary", values({"start", "end"}));
+    r.children.emplace_back(
+        "loads", array_of(values({"type", "node", "vector", "profile", "times", "values"})));
+    r.children.emplace_back("initial", values({"velocity", "angular_velocity", "twists"}));
+    r.children.emplace_back("integrator",
+                            values({"scheme", "map", "dt", "duration", "tolerance",
+                                    "max_iterations", "allow_unstable_time_step"}));
+    r.children.emplace_back("output", values({"dir", "every"}));
+    return r;
+  }();
+  return root;
+}
+
+/// Optimal-string-alignment distance (Levenshtein + adjacent transposition),
+/// case-insensitive: "lenght" → "length" is 1.
+int edit_distance(std::string_view a, std::string_view b) {
+  const auto low = [](char c) {
+    return static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  };
+  const size_t n = a.size(), m = b.size();
+  std::vector<std::vector<int>> d(n + 1, std::vector<int>(m + 1));
+  for (size_t i = 0; i <= n; ++i) d[i][0] = static_cast<int>(i);
+  for (size_t j = 0; j <= m; ++j) d[0][j] = static_cast<int>(j);
+  for (size_t i = 1; i <= n; ++i)
+    for (size_t j = 1; j <= m; ++j) {
+      const int cost = low(a[i - 1]) == low(b[j - 1]) ? 0 : 1;
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && low(a[i - 1]) == low(b[j - 2]) && low(a[i - 2]) == low(b[j - 1]))
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  return d[n][m];
+}
+
+void all_paths(const Schema& s, const std::string& prefix,
+               std::vector<std::pair<std::string, std::string>>* out) {
+  for (const auto& [k, c] : s.children) {
+    const std::string p = prefix.empty() ? k : prefix + "." + k;
+    out->emplace_back(k, p);
+    if (c.kind == Schema::kTable) all_paths(c, p, out);
+  }
+}
+
+/// " (did you mean 'beam.length'?)" or "".
+std::string suggestion(const Schema& parent, const std::string& parent_path,
+                       std::string_view name) {
+  const auto join = [&](const std::string& k) {
+    return parent_path.empty() ? k : parent_path + "." + k;
+  };
+  const int limit = name.size() <= 3 ? 1 : 2;
+  int best = limit + 1;
+  std::string best_key;
+  for (const auto& [k, c] : parent.children) {
+    const int d = edit_distance(name, k);
+    if (d < best) {
+      best = d;
+      best_key = join(k);
+    }
+  }
+  if (best_key.empty()) {
+    // The same key in another table ("beam.dt" → "integrator.dt").
+    std::vector<std::pair<std::string, std::string>> paths;
+    all_paths(schema(), "", &paths);
+    for (const auto& [leaf, path] : paths)
+      if (edit_distance(name, leaf) == 0) {
+        best_key = path;
+        break;
+      }
+  }
+  return best_key.empty() ? std::string() : " (did you mean '" + best_key + "'?)";
+}
+
+// ------------------------------------------------------------------ messages
+
+std::string one_line(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+  return s;
+}
+
+[[noreturn]] void fail(const std::string& where, const std::string& what) {
+  throw ConfigError(one_line(where.empty() ? what : where + ": " + what));
+}
+
+std::string number_text(double x) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+
+/// TOML basic-string literal of s (always parses back to s).
+std::string toml_quote(std::string_view s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04X", u);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+/// A value as it would be written in TOML (short).
+std::string show(const toml::node& n) {
+  if (const auto* s = n.as_string()) return toml_quote(s->get());
+  if (const auto* i = n.as_integer()) return std::to_string(i->get());
+  if (const auto* f = n.as_floating_point()) return number_text(f->get());
+  if (const auto* b = n.as_boolean()) return b->get() ? "true" : "false";
+  if (const auto* a = n.as_array()) {
+    std::string out = "[";
+    for (size_t i = 0; i < a->size(); ++i) {
+      if (i) out += ", ";
+      out += show(*a->get(i));
+      if (out.size() > 60) return out + ", ...]";
+    }
+    return out + "]";
+  }
+  if (n.is_table()) return "{...}";
+  std::ostringstream os;  // dates and times
+  n.visit([&os](const auto& v) { os << v; });
+  return one_line(os.str());
+}
+
+std::string show_vector(const Vector3& v) {
+  std::string out = "[";
+  for (int i = 0; i < 3; ++i) {
+    if (i) out += ", ";
+    out += number_text(v[i]);
+  }
+  out += ']';
+  return out;
+}
+
+// ------------------------------------------------------------------ reading
+
+struct Context {
+  std::string source;                  ///< file name or "<example>"
+  std::set<const toml::node*> used;    ///< every value that was read
+};
+
+/// Where a source region is: "file:line:col", or "--set key=value" for a
+/// value that came from an override (empty if unknown).
+std::string location(const toml::source_region& src) {
+  if (!src.path || src.path->empty()) return {};
+  const std::string& p = *src.path;
+  if (p.rfind("--set ", 0) == 0) return p;
+  if (src.begin.line == 0) return p;
+  return p + ":" + std::to_string(src.begin.line) + ":" + std::to_string(src.begin.column);
+}
+
+bool from_override(const toml::node& n) {
+  return n.source().path && n.source().path->rfind("--set ", 0) == 0;
+}
+
+/// A table (possibly absent) with its dotted path, and typed, checked
+/// accessors that name the key in every message.
+class View {
+ public:
+  View(const toml::table* t, std::string path, Context* ctx, std::string fallback_where)
+      : t_(t), path_(std::move(path)), ctx_(ctx), fallback_(std::move(fallback_where)) {}
+
+  bool present() const { return t_ != nullptr; }
+  bool has(std::string_view k) const { return t_ && t_->contains(k); }
+  const std::string& path() const { return path_; }
+  std::string key(std::string_view k) const {
+    return path_.empty() ? std::string(k) : path_ + "." + std::string(k);
+  }
+
+  /// Location of this table (its header), else of the config.
+  std::string where() const {
+    if (t_) {
+      const std::string w = location(t_->source());
+      if (!w.empty()) return w;
+    }
+    return fallback_.empty() ? ctx_->source : fallback_;
+  }
+  /// Location of key k: an override names itself; otherwise the key's line.
+  std::string where(std::string_view k) const {
+    if (!t_) return where();
+    const auto it = t_->find(k);
+    if (it == t_->end()) return where();
+    if (from_override(it->second)) return location(it->second.source());
+    std::string w = location(it->first.source());
+    if (w.empty()) w = location(it->second.source());
+    return w.empty() ? where() : w;
+  }
+
+  const toml::node* find(std::string_view k) const {
+    if (!t_) return nullptr;
+    const toml::node* n = t_->get(k);
+    if (n) ctx_->used.insert(n);
+    return n;
+  }
+
+  [[noreturn]] void fail_key(std::string_view k, const std::string& what) const {
+    fail(where(k), what);
+  }
+  [[noreturn]] void missing(std::string_view k, const std::string& note = "") const {
+    fail(where(), "missing key '" + key(k) + "'" + note);
+  }
+  [[noreturn]] void violates(std::string_view k, const std::string& constraint) const {
+    const toml::node* n = find(k);
+    fail_key(k, key(k) + " = " + (n ? show(*n) : std::string("?")) + " violates " + constraint);
+  }
+  [[noreturn]] void wrong_type(std::string_view k, const char* expected) const {
+    fail_key(k, key(k) + " = " + show(*find(k)) + " must be " + expected);
+  }
+  [[noreturn]] void unused(std::string_view k, const std::string& why) const {
+    fail_key(k, "key '" + key(k) + "' " + why);
+  }
+
+  /// Keys of this table that must not be present here (with the reason).
+  void forbid(std::initializer_list<const char*> keys, const std::string& why) const {
+    for (const char* k : keys)
+      if (has(k)) unused(k, why);
+  }
+
+  static std::optional<double> as_number(const toml::node& n) {
+    if (const auto* i = n.as_integer()) return static_cast<double>(i->get());
+    if (const auto* f = n.as_floating_point()) return f->get();
+    return std::nullopt;
+  }
+
+  std::optional<double> opt_number(std::string_view k) const {
+    const toml::node* n = find(k);
+    if (!n) return std::nullopt;
+    const auto v = as_number(*n);
+    if (!v) wrong_type(k, "a number");
+    if (!std::isfinite(*v)) wrong_type(k, "finite");
+    return v;
+  }
+  double number(std::string_view k) const {
+    const auto v = opt_number(k);
+    if (!v) missing(k);
+    return *v;
+  }
+  double number_or(std::string_view k, double def) const { return opt_number(k).value_or(def); }
+  /// A number > 0.
+  double positive(std::string_view k) const {
+    const double v = number(k);
+    if (!(v > 0)) violates(k, std::string(k) + " > 0");
+    return v;
+  }
+  std::optional<double> opt_positive(std::string_view k) const {
+    const auto v = opt_number(k);
+    if (v && !(*v > 0)) violates(k, std::string(k) + " > 0");
+    return v;
+  }
+
+  std::optional<long> opt_integer(std::string_view k) const {
+    const toml::node* n = find(k);
+    if (!n) return std::nullopt;
+    const auto* i = n->as_integer();
+    if (!i) wrong_type(k, "an integer");
+    return static_cast<long>(i->get());
+  }
+  /// An integer in [lo, hi].
+  long integer_in(std::string_view k, std::optional<long> def, long lo, long hi) const {
+    const auto v = opt_integer(k);
+    if (!v && !def) missing(k);
+    const long x = v ? *v : *def;
+    if (x < lo || x > hi)
+      violates(k, std::to_string(lo) + " ≤ " + std::string(k) + " ≤ " + std::to_string(hi));
+    return x;
+  }
+
+  std::optional<std::string> opt_string(std::string_view k) const {
+    const toml::node* n = find(k);
+    if (!n) return std::nullopt;
+    const auto* s = n->as_string();
+    if (!s) wrong_type(k, "a string");
+    return s->get();
+  }
+  /// One of `choices`; `def` when absent (required when def is empty).
+  std::string choice(std::string_view k, const char* def,
+                     std::initializer_list<const char*> choices) const {
+    const auto v = opt_string(k);
+    if (!v) {
+      if (!def) missing(k);
+      return def;
+    }
+    for (const char* c : choices)
+      if (*v == c) return *v;
+    std::string list;
+    for (const char* c : choices) list += (list.empty() ? "" : ", ") + toml_quote(c);
+    fail_key(k, key(k) + " = " + toml_quote(*v) + " must be one of " + list);
+  }
+
+  bool boolean_or(std::string_view k, bool def) const {
+    const toml::node* n = find(k);
+    if (!n) return def;
+    const auto* b = n->as_boolean();
+    if (!b) wrong_type(k, "a boolean (true or false)");
+    return b->get();
+  }
+
+  /// An array of numbers (all finite), of size `size` if size ≥ 0.
+  std::optional<std::vector<double>> opt_numbers(std::string_view k, int size = -1) const {
+    const toml::node* n = find(k);
+    if (!n) return std::nullopt;
+    return numbers_of(*n, k, size);
+  }
+  std::vector<double> numbers_of(const toml::node& n, std::string_view k, int size,
+                                 const std::string& label = "") const {
+    const std::string name = label.empty() ? key(k) : label;
+    const std::string expected = size >= 0 ? "an array of " + std::to_string(size) + " numbers"
+                                           : std::string("an array of numbers");
+    const auto* a = n.as_array();
+    if (!a || (size >= 0 && static_cast<int>(a->size()) != size))
+      fail_key(k, name + " = " + show(n) + " must be " + expected);
+    std::vector<double> out;
+    for (const toml::node& e : *a) {
+      const auto v = as_number(e);
+      if (!v) fail_key(k, name + " = " + show(n) + " must be " + expected);
+      if (!std::isfinite(*v)) fail_key(k, name + " = " + show(n) + " must be finite");
+      out.push_back(*v);
+    }
+    return out;
+  }
+  std::optional<Vector3> opt_vec3(std::string_view k) const {
+    const auto v = opt_numbers(k, 3);
+    if (!v) return std::nullopt;
+    return Vector3((*v)[0], (*v)[1], (*v)[2]);
+  }
+  Vector3 vec3(std::string_view k) const {
+    const auto v = opt_vec3(k);
+    if (!v) missing(k);
+    return *v;
+  }
+  Vector3 vec3_or(std::string_view k, const Vector3& def) const {
+    return opt_vec3(k).value_or(def);
+  }
+  /// A 3-vector with non-zero norm, normalised.
+  Vector3 direction_or(std::string_view k, const Vector3& def) const {
+    const Vector3 v = vec3_or(k, def);
+    if (!(v.norm() > 0)) violates(k, "|" + std::string(k) + "| > 0");
+    return v.normalized();
+  }
+
+  View table(std::string_view k) const {
+    const toml::node* n = t_ ? t_->get(k) : nullptr;
+    if (n && !n->is_table()) wrong_type(k, "a table");
+    return View(n ? n->as_table() : nullptr, key(k), ctx_, where(k));
+  }
+  /// Array of tables (schema-checked already): entries as views "path[i]".
+  std::vector<View> tables(std::string_view k) const {
+    std::vector<View> out;
+    const toml::node* n = t_ ? t_->get(k) : nullptr;
+    if (!n) return out;
+    const auto* a = n->as_array();
+    for (size_t i = 0; i < a->size(); ++i) {
+      const toml::table* t = a->get(i)->as_table();
+      out.emplace_back(t, key(k) + "[" + std::to_string(i) + "]", ctx_, where(k));
+    }
+    return out;
+  }
+
+ private:
+  const toml::table* t_;
+  std::string path_;
+  Context* ctx_;
+  std::string fallback_;
+};
+
+/// Unknown keys and mis-typed tables, recursively.
+void check_keys(const toml::table& t, const Schema& s, const std::string& path, Context* ctx) {
+  View view(&t, path, ctx, "");
+  for (const auto& [k, node] : t) {
+    const std::string name(k.str());
+    const Schema* c = s.find(name);
+    if (!c) view.fail_key(name, "unknown key '" + view.key(name) + "'" + suggestion(s, path, name));
+    if (c->kind == Schema::kTable) {
+      if (!node.is_table()) view.wrong_type(name, "a table");
+      check_keys(*node.as_table(), *c, view.key(name), ctx);
+    } else if (c->kind == Schema::kArrayOfTables) {
+      const auto* a = node.as_array();
+      if (!a || (!a->empty() && !a->is_array_of_tables()))
+        view.fail_key(name, view.key(name) + " must be an array of tables ([[" + view.key(name) +
+                                "]] or [{...}, ...])");
+      for (size_t i = 0; i < a->size(); ++i)
+        check_keys(*a->get(i)->as_table(), *c, view.key(name) + "[" + std::to_string(i) + "]",
+                   ctx);
+    } else if (node.is_table()) {
+      view.wrong_type(name, "a value, not a table");
+    }
+  }
+}
+
+/// Backstop: every value present must have been read.
+void check_used(const toml::table& t, const Schema& s, const std::string& path,
+                Context* ctx) {
+  View view(&t, path, ctx, "");
+  for (const auto& [k, node] : t) {
+    const std::string name(k.str());
+    const Schema* c = s.find(name);
+    if (c->kind == Schema::kTable) {
+      check_used(*node.as_table(), *c, view.key(name), ctx);
+    } else if (c->kind == Schema::kArrayOfTables) {
+      const auto* a = node.as_array();
+      for (size_t i = 0; i < a->size(); ++i)
+        check_used(*a->get(i)->as_table(), *c, view.key(name) + "[" + std::to_string(i) + "]",
+                   ctx);
+    } else if (!ctx->used.count(&node)) {
+      view.unused(name, "is not used by this configuration");
+    }
+  }
+}
+
+/// Runs a library validate() and turns std::invalid_argument into ConfigError.
+template <typename F>
+void library_check(const std::string& where, F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    fail(where, e.what());
+  }
+}
+
+// ------------------------------------------------------------------ overrides
+
+bool is_bare_key(std::string_view s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+}
+
+std::string trim(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(" \t");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+/// Applies "a.b.c=value" to root. The value is parsed as a TOML value
+/// ("x = " + value); if that fails it is taken as a string.
+void apply_override(toml::table& root, const std::string& spec) {
+  const std::string origin = "--set " + spec;
+  const auto eq = spec.find('=');
+  if (eq == std::string::npos) fail(origin, "expected key=value");
+  const std::string key = trim(std::string_view(spec).substr(0, eq));
+  const std::string value = trim(std::string_view(spec).substr(eq + 1));
+
+  std::vector<std::string> parts;
+  for (size_t b = 0;;) {
+    const size_t e = key.find('.', b);
+    parts.push_back(key.substr(b, e == std::string::npos ? std::string::npos : e - b));
+    if (e == std::string::npos) break;
+    b = e + 1;
+  }
+  for (const auto& p : parts)
+    if (!is_bare_key(p)) fail(origin, "'" + key + "' is not a dotted key path (a.b.c)");
+
+  // Check the path against the schema first: an unknown key is an error.
+  const Schema* s = &schema();
+  std::string path;
+  for (const auto& p : parts) {
+    if (s->kind == Schema::kArrayOfTables)
+      fail(origin, "--set cannot address entries of '" + path +
+                       "' (an array of tables); replace the whole list instead, e.g. --set '" +
+                       path + "=[{...}, ...]'");
+    if (s->kind == Schema::kValue) fail(origin, "'" + path + "' is a value, not a table");
+    const Schema* c = s->find(p);
+    const std::string next = path.empty() ? p : path + "." + p;
+    if (!c) fail(origin, "unknown key '" + next + "'" + suggestion(*s, path, p));
+    s = c;
+    path = next;
+  }
+
+  toml::table parsed;
+  bool ok = false;
+  try {
+    parsed = toml::parse("x = " + value, origin);
+    ok = parsed.size() == 1 && parsed.contains("x");
+  } catch (const toml::parse_error&) {
+  }
+  if (!ok) parsed = toml::parse("x = " + toml_quote(value), origin);
+
+  toml::table* t = &root;
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    toml::node* n = t->get(parts[i]);
+    if (!n) n = &t->insert(parts[i], toml::table{}).first->second;
+    if (!n->is_table()) fail(origin, "'" + parts[i] + "' is not a table in the config");
+    t = n->as_table();
+  }
+  t->insert_or_assign(parts.back(), std::move(*parsed.get("x")));
+}
+
+// ------------------------------------------------------------------ building
+
+ReferenceShape read_shape(const View& beam) {
+  const std::string shape = beam.choice("shape", "straight", {"straight", "arc", "nodes"});
+  if (shape == "nodes") {
+    beam.forbid({"length", "elements", "origin", "direction", "radius", "angle_deg", "tangent",
+                 "toward_center"},
+                "is not used with beam.shape = \"nodes\" (the node list defines the shape)");
+    if (!beam.has("nodes")) beam.missing("nodes", " (required with beam.shape = \"nodes\")");
+    beam.find("nodes");
+    const std::vector<View> nodes = beam.tables("nodes");
+    if (nodes.size() < 2)
+      beam.fail_key("nodes", "beam.nodes must list at least 2 nodes (has " +
+                                 std::to_string(nodes.size()) + ")");
+    std::vector<Se3> poses;
+    for (size_t i = 0; i < nodes.size(); ++i) {
+      const View& n = nodes[i];
+      const Vector3 r = n.vec3("position");
+      const Vector3 theta = n.vec3_or("rotation_vector", Vector3::Zero());
+      if (i > 0 && !((r - poses.back().r).norm() > 0))
+        n.fail_key("position", n.key("position") + " = " + show_vector(r) +
+                                   " coincides with the previous node (element length 0)");
+      poses.emplace_back(so3_exp<double>(theta), r);
+    }
+    return ReferenceShape::from_poses(std::move(poses));
+  }
+
+  beam.forbid({"nodes"}, "is only used with beam.shape = \"nodes\"");
+  const int elements = static_cast<int>(beam.integer_in("elements", std::nullopt, 1, 10'000'000));
+  const Vector3 origin = beam.vec3_or("origin", Vector3::Zero());
+
+  if (shape == "straight") {
+    beam.forbid({"radius", "angle_deg", "tangent", "toward_center"},
+                "is only used with beam.shape = \"arc\"");
+    const double length = beam.positive("length");
+    const Vector3 direction = beam.direction_or("direction", Vector3::UnitX());
+    return ReferenceShape::straight(origin, direction, length, elements);
+  }
+
+  // Arc: any two of length, radius, angle_deg (all three must agree).
+  beam.forbid({"direction"}, "is not used with beam.shape = \"arc\" (use beam.tangent)");
+  const auto length = beam.opt_positive("length");
+  const auto radius = beam.opt_positive("radius");
+  const auto angle_deg = beam.opt_number("angle_deg");
+  if (angle_deg && !(*angle_deg > 0 && *angle_deg <= 360))
+    beam.violates("angle_deg", "0 < angle_deg ≤ 360");
+  const int given = (length ? 1 : 0) + (radius ? 1 : 0) + (angle_deg ? 1 : 0);
+  if (given < 2)
+    fail(beam.where(), std::string("missing key '") +
+                           (radius ? (length ? "beam.angle_deg" : "beam.length")
+                                   : "beam.radius") +
+                           "': an arc needs two of beam.length, beam.radius, beam.angle_deg");
+  constexpr double kDeg = std::numbers::pi / 180;
+  double rho = 0, phi = 0;
+  if (radius && angle_deg) {
+    rho = *radius;
+    phi = *angle_deg * kDeg;
+    if (length && std::abs(*length - rho * phi) > 1e-9 * *length)
+      beam.fail_key("length", "beam.length = " + number_text(*length) +
+                                  " does not match beam.radius × beam.angle_deg = " +
+                                  number_text(rho * phi) + " (give two of the three)");
+  } else if (radius) {
+    rho = *radius;
+    phi = *length / rho;
+    if (phi > 2 * std::numbers::pi)
+      beam.fail_key("length", "beam.length / beam.radius = " + number_text(phi / kDeg) +
+                                  "° violates angle ≤ 360°");
+  } else {
+    phi = *angle_deg * kDeg;
+    rho = *length / phi;
+  }
+  const Vector3 tangent = beam.direction_or("tangent", Vector3::UnitX());
+  // Default: E₂ of the smallest rotation taking E₁ to the tangent.
+  const Vector3 default_normal =
+      Eigen::Quaterniond::FromTwoVectors(Vector3::UnitX(), tangent).toRotationMatrix().col(1);
+  const Vector3 normal = beam.vec3_or("toward_center", default_normal);
+  if (!(tangent.cross(normal).norm() > 1e-9 * normal.norm()))
+    beam.violates("toward_center", "toward_center not parallel to beam.tangent " +
+                                       show_vector(tangent));
+  return ReferenceShape::arc(origin, tangent, normal, rho, phi, elements);
+}
+
+BeamProperties read_properties(const View& beam) {
+  const View section = beam.table("section"), material = beam.table("material");
+  const View stiffness = beam.table("stiffness"), inertia = beam.table("inertia");
+  const bool geometric = section.present() || material.present();
+  const bool direct = stiffness.present() || inertia.present();
+  if (geometric && direct) {
+    const View& second = stiffness.present() ? stiffness : inertia;
+    fail(second.where(), "[" + second.path() +
+                             "] cannot be combined with [beam.section]/[beam.material]: give "
+                             "either section + material or stiffness + inertia");
+  }
+  if (!geometric && !direct)
+    fail(beam.where(), "missing [beam.section] + [beam.material] or [beam.stiffness] + "
+                       "[beam.inertia]");
+
+  BeamProperties p;
+  if (geometric) {
+    if (!section.present())
+      fail(material.where(), "missing table [beam.section] (required with [beam.material])");
+    if (!material.present())
+      fail(section.where(), "missing table [beam.material] (required with [beam.section])");
+    const std::string type = section.choice("type", nullptr, {"circle", "rectangle", "explicit"});
+    const std::string why = "is not used by beam.section.type = " + toml_quote(type);
+    Section s;
+    if (type == "circle") {
+      section.forbid({"width", "height", "area", "I2", "I3", "torsion_constant"}, why);
+      s = Section::circle(section.positive("radius"));
+    } else if (type == "rectangle") {
+      section.forbid({"radius", "area", "I2", "I3", "torsion_constant"}, why);
+      const double b = section.positive("width");
+      s = Section::rectangle(b, section.positive("height"));
+    } else {
+      section.forbid({"radius", "width", "height"}, why);
+      const double A = section.positive("area");
+      const double I2 = section.positive("I2");
+      const double I3 = section.positive("I3");
+      s = Section::explicit_values(A, I2, I3, section.opt_positive("torsion_constant"));
+    }
+
+    const double rho = material.positive("density");
+    const double E = material.positive("young");
+    const double kappa = material.opt_positive("shear_coefficient").value_or(1.0);
+    const bool has_G = material.has("shear_modulus"), has_nu = material.has("poisson");
+    if (has_G && has_nu)
+      material.fail_key("poisson", "beam.material.shear_modulus and beam.material.poisson are "
+                                   "mutually exclusive (give one)");
+    if (!has_G && !has_nu)
+      material.missing("shear_modulus", " (or 'beam.material.poisson')");
+    Material m;
+    if (has_G) {
+      m.density = rho;
+      m.young = E;
+      m.shear = material.positive("shear_modulus");
+      m.shear_coefficient = kappa;
+    } else {
+      const double nu = material.number("poisson");
+      if (!(nu > -1 && nu < 0.5)) material.violates("poisson", "-1 < poisson < 0.5");
+      m = Material::from_poisson(rho, E, nu, kappa);
+    }
+    p = BeamProperties::from_section(s, m);
+  } else {
+    if (!stiffness.present())
+      fail(inertia.where(), "missing table [beam.stiffness] (required with [beam.inertia])");
+    if (!inertia.present())
+      fail(stiffness.where(), "missing table [beam.inertia] (required with [beam.stiffness])");
+    // EI (GA) for both axes, or EI2/EI3 (GA2/GA3) per axis.
+    const auto per_axis = [&](const char* both, const char* k2, const char* k3) {
+      const auto v = stiffness.opt_positive(both);
+      const auto v2 = stiffness.opt_positive(k2);
+      const auto v3 = stiffness.opt_positive(k3);
+      if (v && v2 && v3)
+        stiffness.unused(both, std::string("is unused when both ") + stiffness.key(k2) +
+                                   " and " + stiffness.key(k3) + " are given");
+      if (!v && !(v2 && v3))
+        stiffness.missing(both, std::string(" (or both '") + stiffness.key(k2) + "' and '" +
+                                    stiffness.key(k3) + "')");
+      return std::pair<double, double>(v2 ? *v2 : *v, v3 ? *v3 : *v);
+    };
+    const double EA = stiffness.positive("EA");
+    const auto [GA2, GA3] = per_axis("GA", "GA2", "GA3");
+    const double GJ = stiffness.positive("GJ");
+    const auto [EI2, EI3] = per_axis("EI", "EI2", "EI3");
+    const double rhoA = inertia.positive("rhoA");
+    const Vector3 rhoJ = inertia.vec3("rhoJ");
+    if (!(rhoJ.minCoeff() > 0)) inertia.violates("rhoJ", "all entries > 0");
+    p = BeamProperties::from_constants(EA, GA2, GA3, GJ, EI2, EI3, rhoA, rhoJ);
+  }
+  library_check(beam.where(), [&] { p.validate(); });
+  return p;
+}
+
+Support read_support(const View& boundary, const char* k) {
+  const std::string s = boundary.choice(k, "free", {"free", "pinned", "clamped"});
+  Support out = Support::kFree;
+  if (!parse_support(s, &out)) boundary.violates(k, "a known support");
+  return out;
+}
+
+TimeProfile read_profile(const View& load) {
+  const std::string kind = load.choice("profile", "constant", {"constant", "ramp", "table"});
+  const std::string why = "is not used by profile = " + toml_quote(kind);
+  TimeProfile p;
+  if (kind == "constant") {
+    load.forbid({"times", "values"}, why);
+    return p;
+  }
+  if (kind == "ramp") {
+    load.forbid({"values"}, why);
+    const auto t = load.opt_numbers("times", 2);
+    if (!t) load.missing("times", " (ramp: times = [t0, t1])");
+    if (!((*t)[0] < (*t)[1])) load.violates("times", "t0 < t1");
+    p = TimeProfile::ramp((*t)[0], (*t)[1]);
+  } else {
+    const auto t = load.opt_numbers("times");
+    if (!t) load.missing("times", " (table: times and values)");
+    const auto v = load.opt_numbers("values");
+    if (!v) load.missing("values", " (table: times and values)");
+    if (t->empty()) load.violates("times", "at least one point");
+    if (v->size() != t->size())
+      load.fail_key("values", load.key("values") + " has " + std::to_string(v->size()) +
+                                  " entries, " + load.key("times") + " has " +
+                                  std::to_string(t->size()) + " (must be equal)");
+    for (size_t i = 1; i < t->size(); ++i)
+      if (!((*t)[i - 1] < (*t)[i])) load.violates("times", "strictly increasing times");
+    p = TimeProfile::table(*t, *v);
+  }
+  library_check(load.where("profile"), [&] { p.validate(); });
+  return p;
+}
+
+Load read_load(const View& load, int nodes) {
+  const std::string type = load.choice("type", nullptr, {"force", "moment", "gravity"});
+  Load l;
+  l.kind = type == "force" ? Load::Kind::kForce
+           : type == "moment" ? Load::Kind::kMoment
+                              : Load::Kind::kGravity;
+  l.vector = load.vec3("vector");
+  if (l.kind == Load::Kind::kGravity) {
+    load.forbid({"node"}, "is not used by type = \"gravity\" (gravity acts on every node)");
+    l.node = 0;
+  } else {
+    const toml::node* n = load.find("node");
+    if (!n) load.missing("node", " (\"start\", \"end\" or an index)");
+    if (const auto* s = n->as_string()) {
+      if (s->get() == "start") {
+        l.node = 0;
+      } else if (s->get() == "end") {
+        l.node = nodes - 1;
+      } else {
+        load.fail_key("node", load.key("node") + " = " + show(*n) +
+                                  " must be \"start\", \"end\" or an integer index");
+      }
+    } else if (const auto* i = n->as_integer()) {
+      if (i->get() < 0 || i->get() >= nodes)
+        load.violates("node", "0 ≤ node ≤ " + std::to_string(nodes - 1) + " (the beam has " +
+                                  std::to_string(nodes) + " nodes)");
+      l.node = static_cast<int>(i->get());
+    } else {
+      load.wrong_type("node", "\"start\", \"end\" or an integer index");
+    }
+  }
+  l.profile = read_profile(load);
+  return l;
+}
+
+InitialConditions read_initial(const View& initial, int nodes) {
+  InitialConditions ic;
+  if (initial.has("twists")) {
+    initial.forbid({"velocity", "angular_velocity"},
+                   "cannot be combined with initial.twists (per-node body twists)");
+    const toml::node* n = initial.find("twists");
+    const auto* a = n->as_array();
+    if (!a) initial.wrong_type("twists", "an array of 6-arrays [ωx, ωy, ωz, vx, vy, vz]");
+    if (static_cast<int>(a->size()) != nodes)
+      initial.fail_key("twists", "initial.twists has " + std::to_string(a->size()) +
+                                     " entries, the beam has " + std::to_string(nodes) +
+                                     " nodes (must be equal)");
+    for (size_t i = 0; i < a->size(); ++i) {
+      const auto v = initial.numbers_of(*a->get(i), "twists", 6,
+                                        "initial.twists[" + std::to_string(i) + "]");
+      Vector6 xi;
+      xi << v[0], v[1], v[2], v[3], v[4], v[5];
+      ic.body_twists.push_back(xi);
+    }
+    return ic;
+  }
+  ic.velocity = initial.vec3_or("velocity", Vector3::Zero());
+  ic.angular_velocity = initial.vec3_or("angular_velocity", Vector3::Zero());
+  return ic;
+}
+
+IntegratorOptions read_integrator(const View& v, double* duration) {
+  IntegratorOptions o;
+  const std::string scheme = v.choice("scheme", "explicit", {"explicit"});
+  if (!parse_scheme(scheme, &o.scheme)) v.violates("scheme", "a known scheme");
+  const std::string map = v.choice("map", "cayley", {"cayley", "exp"});
+  if (!parse_retraction(map, &o.map)) v.violates("map", "a known map");
+  o.dt = v.number_or("dt", o.dt);
+  if (!(o.dt > 0)) v.violates("dt", "dt > 0");
+  *duration = v.positive("duration");
+  o.tolerance = v.number_or("tolerance", o.tolerance);
+  if (!(o.tolerance > 0 && o.tolerance < 1)) v.violates("tolerance", "0 < tolerance < 1");
+  o.max_iterations =
+      static_cast<int>(v.integer_in("max_iterations", o.max_iterations, 1, 1'000'000));
+  o.allow_unstable_time_step = v.boolean_or("allow_unstable_time_step", false);
+  library_check(v.where(), [&] { o.validate(); });
+  return o;
+}
+
+OutputOptions read_output(const View& v) {
+  OutputOptions o;
+  o.dir = v.opt_string("dir").value_or(o.dir);
+  if (o.dir.empty()) v.violates("dir", "a non-empty path");
+  o.every = v.integer_in("every", o.every, 1, 1'000'000'000'000L);
+  return o;
+}
+
+SimulationConfig build(const toml::table& root, Context* ctx) {
+  const View top(&root, "", ctx, ctx->source);
+  const View beam = top.table("beam");
+  if (!beam.present()) fail(ctx->source, "missing table [beam]");
+
+  SimulationConfig cfg;
+  cfg.model.reference = read_shape(beam);
+  library_check(beam.where(), [&] { cfg.model.reference.validate(); });
+  cfg.model.properties = read_properties(beam);
+  const int nodes = cfg.model.nodes();
+
+  const View boundary = top.table("boundary");
+  cfg.model.start = read_support(boundary, "start");
+  cfg.model.end = read_support(boundary, "end");
+
+  for (const View& load : top.tables("loads")) cfg.model.loads.push_back(read_load(load, nodes));
+  top.find("loads");
+
+  cfg.initial = read_initial(top.table("initial"), nodes);
+  const View integrator = top.table("integrator");
+  if (!integrator.present())
+    fail(ctx->source, "missing table [integrator] (needs at least duration)");
+  cfg.integrator = read_integrator(integrator, &cfg.duration);
+  cfg.output = read_output(top.table("output"));
+
+  library_check(ctx->source, [&] { cfg.model.validate(); });
+  check_used(root, schema(), "", ctx);
+  return cfg;
+}
+
+// ------------------------------------------------------------------ examples
+
+struct Example {
+  const char* name;
+  const char* text;
+};
+
+constexpr const char* kFlyingBeam =
+    R"toml(# liebeam example: flying-beam (the built-in default of `liebeam simulate`)
+#
+# A free-flying, pre-curved beam: a quarter circle with uniform initial linear
+# and angular velocity, no supports, no loads. With no external forces the
+# discrete momentum (energy.csv columns linear_*, angular_*) is conserved to
+# round-off and the total energy oscillates at O(dt^2) without drift.
+# Dimensionless constants in the spirit of the classical flying-beam benchmarks.
+#
+#   liebeam simulate                    # runs this
+#   liebeam example flying-beam > flying.toml && liebeam simulate flying.toml
+
+[beam]
+shape = "arc"                 # "straight" | "arc" | "nodes"
+length = 10.0                 # arc length; with angle_deg it fixes radius = 6.366
+angle_deg = 90.0              # opening angle of the arc
+elements = 16
+origin = [0.0, 0.0, 0.0]      # first node
+tangent = [1.0, 0.0, 0.0]     # unit tangent at the first node (E1)
+toward_center = [0.0, 1.0, 0.0]   # the arc bends toward +y (E2)
+
+[beam.stiffness]              # per unit length, ordered as in the paper
+EA = 1.0e4                    # axial
+GA = 1.0e4                    # shear (both directions)
+GJ = 100.0                    # torsion
+EI = 100.0                    # bending (both directions)
+
+[beam.inertia]
+rhoA = 1.0                    # mass per unit length
+rhoJ = [20.0, 10.0, 10.0]     # rotary inertias per unit length: torsion, bending 2, bending 3
+
+[boundary]
+start = "free"                # "free" | "pinned" | "clamped"
+end = "free"
+
+[initial]                     # spatial frame, the same for every cross-section
+velocity = [0.0, 0.0, 1.0]
+angular_velocity = [0.0, 0.0, 0.5]
+
+[integrator]
+scheme = "explicit"           # explicit-in-strain variational scheme
+map = "cayley"                # "cayley" | "exp"
+dt = 1.0e-3                   # stable estimate (liebeam::stable_time_step): 6.2e-3
+duration = 10.0               # simulated time: 10000 steps, well under a second
+tolerance = 1.0e-13           # relative residual of each node's solve
+
+[output]
+dir = "out"
+every = 10                    # a CSV row every 10 steps
+)toml";
+
+constexpr const char* kPinnedPendulum = R"toml(# liebeam example: pinned-pendulum
+#
+# A flexible pendulum: a straight, horizontal beam pinned at its start
+# (position held, rotation free), released from rest under gravity. The
+# conserved quantity is total = kinetic + potential - external_work (the work
+# of gravity), which stays bounded with no drift.
+
+[beam]
+shape = "straight"
+length = 1.0
+elements = 10
+origin = [0.0, 0.0, 0.0]
+direction = [1.0, 0.0, 0.0]   # horizontal; gravity acts along -z
+
+[beam.stiffness]
+EA = 1.0e4
+GA = 1.0e4
+GJ = 10.0
+EI = 10.0
+
+[beam.inertia]
+rhoA = 1.0
+rhoJ = [0.02, 0.01, 0.01]
+
+[boundary]
+start = "pinned"              # the pivot
+end = "free"
+
+[[loads]]
+type = "gravity"              # acceleration, applied as rhoA * g on every node
+vector = [0.0, 0.0, -9.81]
+
+[integrator]
+scheme = "explicit"
+map = "cayley"
+dt = 2.0e-4                   # stable estimate: 8.6e-4
+duration = 2.0                # 10000 steps: about one swing
+
+[output]
+dir = "out"
+every = 20
+)toml";
+
+constexpr const char* kCantilever = R"toml(# liebeam example: cantilever
+#
+# A soft round rod (rubber-like) clamped at its start, loaded at its free end
+# by a dead force ramped from 0 to its full value over the first half second:
+# large, geometrically nonlinear deflection. Shows the section + material way
+# of giving the constants (instead of [beam.stiffness] + [beam.inertia]).
+
+[beam]
+shape = "straight"
+length = 0.5                  # [m]
+elements = 10
+direction = [1.0, 0.0, 0.0]
+
+[beam.section]
+type = "circle"               # "circle" (radius) | "rectangle" (width, height) | "explicit"
+radius = 0.01                 # [m]
+
+[beam.material]
+density = 1000.0              # [kg/m^3]
+young = 1.0e6                 # [Pa]
+poisson = 0.45                # or shear_modulus = ... [Pa] (exactly one of the two)
+shear_coefficient = 1.0       # kappa in kappa G A (paper: 1)
+
+[boundary]
+start = "clamped"
+end = "free"
+
+[[loads]]
+type = "force"                # "force" | "moment" | "gravity"; spatial frame, dead
+node = "end"                  # "start" | "end" | node index
+vector = [0.0, 0.0, -0.05]    # [N]
+profile = "ramp"              # "constant" | "ramp" | "table"
+times = [0.0, 0.5]            # 0 before 0 s, linear to full at 0.5 s
+
+[integrator]
+scheme = "explicit"
+map = "exp"                   # exp makes piecewise-constant strains exact
+dt = 2.0e-4                   # stable estimate: 5.0e-4 (shear-rotation branch)
+duration = 2.0                # 10000 steps
+
+[output]
+dir = "out"
+every = 50
+)toml";
+
+constexpr Example kExamples[] = {
+    {"flying-beam", kFlyingBeam},
+    {"pinned-pendulum", kPinnedPendulum},
+    {"cantilever", kCantilever},
+};
+
+}  // namespace
+
+SimulationConfig parse_config(std::string_view toml_text, const std::string& source,
+                              const std::vector<std::string>& overrides) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    std::string where = location(e.source());
+    fail(where.empty() ? source : where, std::string(e.description()));
+  }
+  for (const std::string& o : overrides) apply_override(root, o);
+  Context ctx{source, {}};
+  check_keys(root, schema(), "", &ctx);
+  return build(root, &ctx);
+}
+
+SimulationConfig load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot read config file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) fail(path, "error while reading config file");
+  return parse_config(text.str(), path, overrides);
+}
+
+std::vector<std::string> example_names() {
+  std::vector<std::string> names;
+  for (const Example& e : kExamples) names.emplace_back(e.name);
+  return names;
+}
+
+std::string example_config(const std::string& name) {
+  for (const Example& e : kExamples)
+    if (name == e.name) return e.text;
+  std::string list;
+  for (const Example& e : kExamples) list += (list.empty() ? "" : ", ") + std::string(e.name);
+  throw ConfigError("unknown example '" + one_line(name) + "' (known: " + list + ")");
+}
+
+}  // namespace liebeam

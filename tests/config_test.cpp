@@ -1,0 +1,559 @@
+/// @file config_test.cpp
+/// TOML configuration (config.hpp): the built-in examples, --set overrides,
+/// and one test per class of bad input, each checking that the ConfigError
+/// message names the key (and the file:line:column for file input).
+
+#include "liebeam/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "liebeam/integrator.hpp"
+
+namespace liebeam {
+namespace {
+
+constexpr const char* kSource = "t.toml";
+
+/// A minimal valid config: straight beam, direct constants, 4 elements.
+const std::string kBase = R"([beam]
+length = 2.0
+elements = 4
+
+[beam.stiffness]
+EA = 100.0
+GA = 100.0
+GJ = 1.0
+EI = 1.0
+
+[beam.inertia]
+rhoA = 1.0
+rhoJ = [0.02, 0.01, 0.01]
+
+[integrator]
+dt = 1e-3
+duration = 0.01
+)";
+
+/// 1-based line of the first occurrence of `needle` in `text`.
+int line_of(const std::string& text, const std::string& needle) {
+  const size_t pos = text.find(needle);
+  EXPECT_NE(pos, std::string::npos) << needle;
+  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + pos, '\n'));
+}
+
+/// "t.toml:<line of needle>:1: "
+std::string at(const std::string& text, const std::string& needle) {
+  return std::string(kSource) + ":" + std::to_string(line_of(text, needle)) + ":1: ";
+}
+
+/// Replaces the first occurrence of `from` (must exist).
+std::string edit(std::string text, const std::string& from, const std::string& to) {
+  const size_t pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  if (pos != std::string::npos) text.replace(pos, from.size(), to);
+  return text;
+}
+
+/// The ConfigError message of parsing `text`, or "<no error>".
+std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    parse_config(text, kSource, overrides);
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.find('\n'), std::string::npos) << "not one line: " << m;
+    return m;
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not a ConfigError: " << e.what();
+    return e.what();
+  }
+  return "<no error>";
+}
+
+#define EXPECT_CONTAINS(haystack, needle)                                                   \
+  do {                                                                                      \
+    const std::string h_ = (haystack), n_ = (needle);                                       \
+    EXPECT_NE(h_.find(n_), std::string::npos) << "message: " << h_ << "\nexpected: " << n_; \
+  } while (0)
+
+// ------------------------------------------------------------------ examples
+
+TEST(ConfigExamples, ListContainsDefaultAndKnownOnes) {
+  const auto names = example_names();
+  for (const char* n : {kDefaultExample, "flying-beam", "pinned-pendulum"})
+    EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+}
+
+TEST(ConfigExamples, EveryExampleParsesValidatesAndIsBelowTheStableStep) {
+  for (const std::string& name : example_names()) {
+    SCOPED_TRACE(name);
+    const std::string text = example_config(name);
+    EXPECT_EQ(text.rfind("# liebeam example: " + name, 0), 0u) << "commented header";
+    const SimulationConfig c = parse_config(text, "<" + name + ">");
+    EXPECT_NO_THROW(c.model.validate());
+    EXPECT_NO_THROW(c.integrator.validate());
+    EXPECT_GT(c.duration, 0);
+    // Comfortably stable (factor 2), and the integrator accepts it.
+    EXPECT_LE(c.integrator.dt, 0.5 * stable_time_step(c.model));
+    EXPECT_NO_THROW(make_integrator(c.model, c.initial, c.integrator));
+    // Runs in about a second or less: bounded node-steps.
+    const double node_steps = c.duration / c.integrator.dt * c.model.nodes();
+    EXPECT_LT(node_steps, 1e6);
+  }
+}
+
+TEST(ConfigExamples, UnknownExampleListsKnownNames) {
+  try {
+    example_config("flying-bean");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_CONTAINS(e.what(), "unknown example 'flying-bean'");
+    EXPECT_CONTAINS(e.what(), "flying-beam");
+  }
+}
+
+TEST(ConfigExamples, FlyingBeamIsAFreeArcWithUniformVelocity) {
+  const SimulationConfig c = parse_config(example_config("flying-beam"), "<flying-beam>");
+  EXPECT_EQ(c.model.elements(), 16);
+  EXPECT_NEAR(c.model.reference.length(), 10.0, 1e-12);
+  EXPECT_EQ(c.model.start, Support::kFree);
+  EXPECT_EQ(c.model.end, Support::kFree);
+  EXPECT_TRUE(c.model.loads.empty());
+  EXPECT_EQ(c.integrator.scheme, Scheme::kExplicit);
+  EXPECT_EQ(c.integrator.map, RetractionKind::kCayley);
+  Vector6 stiffness, inertia;
+  stiffness << 100, 100, 100, 1e4, 1e4, 1e4;
+  inertia << 20, 10, 10, 1, 1, 1;
+  EXPECT_EQ(c.model.properties.stiffness, stiffness);
+  EXPECT_EQ(c.model.properties.inertia, inertia);
+  EXPECT_GT(c.initial.velocity.norm(), 0);
+  EXPECT_GT(c.initial.angular_velocity.norm(), 0);
+  // Pre-curved: a quarter circle ends at (R, R, 0), R = 10/(π/2).
+  const double R = 10 / (std::numbers::pi / 2);
+  const Vector3 end = c.model.reference.poses.back().r;
+  EXPECT_NEAR((end - Vector3(R, R, 0)).norm(), 0, 1e-12);
+}
+
+// ------------------------------------------------------------------ values
+
+TEST(ConfigValues, DefaultsOfAMinimalConfig) {
+  const SimulationConfig c = parse_config(kBase, kSource);
+  EXPECT_EQ(c.model.elements(), 4);
+  EXPECT_EQ(c.model.start, Support::kFree);
+  EXPECT_EQ(c.model.end, Support::kFree);
+  EXPECT_EQ(c.integrator.map, RetractionKind::kCayley);
+  EXPECT_EQ(c.integrator.tolerance, IntegratorOptions{}.tolerance);
+  EXPECT_EQ(c.integrator.max_iterations, IntegratorOptions{}.max_iterations);
+  EXPECT_FALSE(c.integrator.allow_unstable_time_step);
+  EXPECT_EQ(c.output.dir, "out");
+  EXPECT_EQ(c.output.every, 1);
+  EXPECT_EQ(c.initial.velocity, Vector3::Zero());
+  EXPECT_TRUE(c.initial.body_twists.empty());
+  EXPECT_NEAR((c.model.reference.poses.back().r - Vector3(2, 0, 0)).norm(), 0, 1e-15);
+}
+
+TEST(ConfigValues, SectionAndMaterialGiveTheStiffnesses) {
+  const std::string text = edit(kBase, R"([beam.stiffness]
+EA = 100.0
+GA = 100.0
+GJ = 1.0
+EI = 1.0
+
+[beam.inertia]
+rhoA = 1.0
+rhoJ = [0.02, 0.01, 0.01]
+)",
+                                R"([beam.section]
+type = "circle"
+radius = 0.1
+
+[beam.material]
+density = 2.0
+young = 1000.0
+poisson = 0.25
+)");
+  const SimulationConfig c = parse_config(text, kSource);
+  const double A = std::numbers::pi * 0.01, I = std::numbers::pi * 1e-4 / 4;
+  const double G = 1000.0 / (2 * 1.25);
+  const Vector6& k = c.model.properties.stiffness;
+  EXPECT_NEAR(k[3], 1000.0 * A, 1e-12);
+  EXPECT_NEAR(k[4], G * A, 1e-12);
+  EXPECT_NEAR(k[1], 1000.0 * I, 1e-12);
+  EXPECT_NEAR(k[0], G * 2 * I, 1e-12);
+  EXPECT_NEAR(c.model.properties.inertia[3], 2.0 * A, 1e-14);
+}
+
+TEST(ConfigValues, PerAxisStiffnessesOverrideTheCommonOne) {
+  const std::string text = edit(kBase, "EI = 1.0\n", "EI = 1.0\nEI3 = 3.0\nGA2 = 50.0\n");
+  const SimulationConfig c = parse_config(text, kSource);
+  const Vector6& k = c.model.properties.stiffness;
+  EXPECT_EQ(k[1], 1.0);    // EI2 from EI
+  EXPECT_EQ(k[2], 3.0);    // EI3
+  EXPECT_EQ(k[4], 50.0);   // GA2
+  EXPECT_EQ(k[5], 100.0);  // GA3 from GA
+}
+
+TEST(ConfigValues, ArcFromLengthAndRadius) {
+  const std::string text =
+      edit(kBase, "length = 2.0\n", "shape = \"arc\"\nlength = 2.0\nradius = 2.0\n");
+  const SimulationConfig c = parse_config(text, kSource);
+  // 1 rad of a circle of radius 2 bending toward +y: end at (2 sin 1, 2(1 − cos 1)).
+  const Vector3 end = c.model.reference.poses.back().r;
+  EXPECT_NEAR((end - Vector3(2 * std::sin(1.0), 2 * (1 - std::cos(1.0)), 0)).norm(), 0, 1e-12);
+}
+
+TEST(ConfigValues, NodeListShape) {
+  const std::string text =
+      edit(edit(kBase, "length = 2.0\n", "shape = \"nodes\"\n"), "elements = 4\n",
+           "nodes = [ { position = [0, 0, 0] },\n"
+           "          { position = [1, 0, 0], rotation_vector = [0, 0, 0.1] },\n"
+           "          { position = [2, 0.1, 0] } ]\n");
+  const SimulationConfig c = parse_config(text, kSource);
+  EXPECT_EQ(c.model.nodes(), 3);
+  EXPECT_NEAR(rotation_angle(c.model.reference.poses[1].R), 0.1, 1e-15);
+  EXPECT_NEAR(c.model.reference.element_lengths[1], std::hypot(1.0, 0.1), 1e-15);
+}
+
+TEST(ConfigValues, LoadsBoundaryInitialAndOutput) {
+  const std::string text = kBase + R"(
+[boundary]
+start = "clamped"
+end = "pinned"
+
+[[loads]]
+type = "force"
+node = "end"
+vector = [0, 0, -1]
+profile = "ramp"
+times = [0.0, 0.5]
+
+[[loads]]
+type = "moment"
+node = 2
+vector = [1, 0, 0]
+profile = "table"
+times = [0, 1, 2]
+values = [0, 1, 0]
+
+[[loads]]
+type = "gravity"
+vector = [0, 0, -9.81]
+
+[initial]
+angular_velocity = [0, 0, 1]
+
+[output]
+dir = "results"
+every = 7
+)";
+  const SimulationConfig c = parse_config(text, kSource);
+  EXPECT_EQ(c.model.start, Support::kClamped);
+  EXPECT_EQ(c.model.end, Support::kPinned);
+  ASSERT_EQ(c.model.loads.size(), 3u);
+  EXPECT_EQ(c.model.loads[0].kind, Load::Kind::kForce);
+  EXPECT_EQ(c.model.loads[0].node, 4);
+  EXPECT_EQ(c.model.loads[0].profile.kind, TimeProfile::Kind::kRamp);
+  EXPECT_DOUBLE_EQ(c.model.loads[0].profile(0.25), 0.5);
+  EXPECT_EQ(c.model.loads[1].kind, Load::Kind::kMoment);
+  EXPECT_EQ(c.model.loads[1].node, 2);
+  EXPECT_DOUBLE_EQ(c.model.loads[1].profile(1.5), 0.5);
+  EXPECT_EQ(c.model.loads[2].kind, Load::Kind::kGravity);
+  EXPECT_EQ(c.model.loads[2].vector, Vector3(0, 0, -9.81));
+  EXPECT_EQ(c.initial.angular_velocity, Vector3(0, 0, 1));
+  EXPECT_EQ(c.output.dir, "results");
+  EXPECT_EQ(c.output.every, 7);
+}
+
+TEST(ConfigValues, PerNodeTwists) {
+  const std::string text = kBase + R"(
+[initial]
+twists = [[0, 0, 1, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 1, 0, 0, 0],
+          [0, 0, 1, 0, 0, 0], [0, 0, 1, 0.5, 0, 0]]
+)";
+  const SimulationConfig c = parse_config(text, kSource);
+  ASSERT_EQ(c.initial.body_twists.size(), 5u);
+  EXPECT_EQ(c.initial.body_twists[4][3], 0.5);
+}
+
+// ------------------------------------------------------------------ overrides
+
+TEST(ConfigOverrides, ValuesAreTomlOrBareStrings) {
+  const SimulationConfig c =
+      parse_config(kBase, kSource,
+                   {"beam.elements=8", "integrator.map=exp", "integrator.dt = 5e-4",
+                    "output.dir=/tmp/some where", "output.every=3",
+                    "integrator.allow_unstable_time_step=true", "boundary.start=\"pinned\""});
+  EXPECT_EQ(c.model.elements(), 8);
+  EXPECT_EQ(c.integrator.map, RetractionKind::kExp);
+  EXPECT_EQ(c.integrator.dt, 5e-4);
+  EXPECT_EQ(c.output.dir, "/tmp/some where");  // created [output]
+  EXPECT_EQ(c.output.every, 3);
+  EXPECT_TRUE(c.integrator.allow_unstable_time_step);
+  EXPECT_EQ(c.model.start, Support::kPinned);  // created [boundary]
+}
+
+TEST(ConfigOverrides, ArraysAndWholeLoadList) {
+  const SimulationConfig c =
+      parse_config(kBase, kSource,
+                   {"initial.velocity=[1, 2, 3]", "loads=[{type=\"gravity\", vector=[0, 0, -1]}]"});
+  EXPECT_EQ(c.initial.velocity, Vector3(1, 2, 3));
+  ASSERT_EQ(c.model.loads.size(), 1u);
+  EXPECT_EQ(c.model.loads[0].kind, Load::Kind::kGravity);
+}
+
+TEST(ConfigOverrides, LaterOverrideWins) {
+  const SimulationConfig c = parse_config(kBase, kSource, {"beam.elements=8", "beam.elements=6"});
+  EXPECT_EQ(c.model.elements(), 6);
+}
+
+TEST(ConfigOverrides, UnknownKeyIsAnError) {
+  EXPECT_EQ(error_of(kBase, {"beam.lenght=3"}),
+            "--set beam.lenght=3: unknown key 'beam.lenght' (did you mean 'beam.length'?)");
+  EXPECT_CONTAINS(error_of(kBase, {"bem.length=3"}), "unknown key 'bem'");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.length.x=3"}), "'beam.length' is a value");
+}
+
+TEST(ConfigOverrides, BadValueNamesTheOverride) {
+  EXPECT_EQ(error_of(kBase, {"beam.length=-2"}),
+            "--set beam.length=-2: beam.length = -2 violates length > 0");
+  EXPECT_EQ(error_of(kBase, {"beam.elements=ten"}),
+            "--set beam.elements=ten: beam.elements = \"ten\" must be an integer");
+  EXPECT_CONTAINS(error_of(kBase, {"integrator.dt=nan"}), "integrator.dt = nan must be finite");
+}
+
+TEST(ConfigOverrides, LoadEntriesAndMalformedSpecsAreRejected) {
+  const std::string with_load = kBase + "\n[[loads]]\ntype = \"gravity\"\nvector = [0, 0, -1]\n";
+  EXPECT_CONTAINS(error_of(with_load, {"loads.0.vector=[0,0,1]"}),
+                  "--set cannot address entries of 'loads'");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.length"}), "--set beam.length: expected key=value");
+  EXPECT_CONTAINS(error_of(kBase, {"beam..length=1"}), "not a dotted key path");
+}
+
+// ------------------------------------------------------------------ bad input
+
+TEST(ConfigErrors, ParseErrorGivesFileLineColumn) {
+  const std::string text = edit(kBase, "elements = 4", "elements = = 4");
+  const std::string m = error_of(text);
+  EXPECT_EQ(m.rfind(std::string(kSource) + ":3:", 0), 0u) << m;
+}
+
+TEST(ConfigErrors, UnknownKeySuggestsTheNearestOne) {
+  const std::string text = edit(kBase, "length = 2.0", "lenght = 2.0");
+  EXPECT_EQ(error_of(text),
+            at(text, "lenght") + "unknown key 'beam.lenght' (did you mean 'beam.length'?)");
+}
+
+TEST(ConfigErrors, UnknownKeyInTheWrongTableSuggestsTheRightOne) {
+  const std::string text = edit(kBase, "elements = 4\n", "elements = 4\ndt = 0.1\n");
+  EXPECT_EQ(error_of(text),
+            at(text, "dt = 0.1") + "unknown key 'beam.dt' (did you mean 'integrator.dt'?)");
+}
+
+TEST(ConfigErrors, UnknownTableAndUnknownKeyWithoutSuggestion) {
+  const std::string t1 = kBase + "\n[bema]\nx = 1\n";
+  EXPECT_CONTAINS(error_of(t1), "unknown key 'bema' (did you mean 'beam'?)");
+  const std::string t2 = kBase + "\n[output]\nfrobnicate = 1\n";
+  EXPECT_EQ(error_of(t2), at(t2, "frobnicate") + "unknown key 'output.frobnicate'");
+}
+
+TEST(ConfigErrors, WrongTypeNamesKeyAndExpectedType) {
+  const std::string t1 = edit(kBase, "elements = 4", "elements = \"ten\"");
+  EXPECT_EQ(error_of(t1), at(t1, "elements") + "beam.elements = \"ten\" must be an integer");
+  const std::string t2 = edit(kBase, "elements = 4", "elements = 4.5");
+  EXPECT_CONTAINS(error_of(t2), "beam.elements = 4.5 must be an integer");
+  const std::string t3 = edit(kBase, "length = 2.0", "length = \"2\"");
+  EXPECT_CONTAINS(error_of(t3), "beam.length = \"2\" must be a number");
+  const std::string t4 = edit(kBase, "rhoJ = [0.02, 0.01, 0.01]", "rhoJ = [0.02, 0.01]");
+  EXPECT_CONTAINS(error_of(t4), "beam.inertia.rhoJ = [0.02, 0.01] must be an array of 3 numbers");
+  const std::string t5 = kBase + "\n[integrator.map]\nx = 1\n";
+  EXPECT_CONTAINS(error_of(t5), "integrator.map");
+}
+
+TEST(ConfigErrors, ImpossibleValuesNameTheKey) {
+  const std::string t1 = edit(kBase, "length = 2.0", "length = -1");
+  EXPECT_EQ(error_of(t1), at(t1, "length") + "beam.length = -1 violates length > 0");
+  const std::string t2 = edit(kBase, "elements = 4", "elements = 0");
+  EXPECT_EQ(error_of(t2),
+            at(t2, "elements") + "beam.elements = 0 violates 1 ≤ elements ≤ 10000000");
+  const std::string t3 = edit(kBase, "dt = 1e-3", "dt = 0.0");
+  EXPECT_EQ(error_of(t3), at(t3, "dt =") + "integrator.dt = 0 violates dt > 0");
+  const std::string t4 = edit(kBase, "dt = 1e-3", "dt = -1e-3");
+  EXPECT_CONTAINS(error_of(t4), "integrator.dt = -0.001 violates dt > 0");
+  const std::string t5 = edit(kBase, "EA = 100.0", "EA = 0");
+  EXPECT_CONTAINS(error_of(t5), "beam.stiffness.EA = 0 violates EA > 0");
+  const std::string t6 = edit(kBase, "duration = 0.01", "duration = -5");
+  EXPECT_CONTAINS(error_of(t6), "integrator.duration = -5 violates duration > 0");
+  EXPECT_CONTAINS(error_of(kBase, {"output.every=0"}), "output.every = 0 violates");
+  EXPECT_CONTAINS(error_of(kBase, {"integrator.tolerance=2"}), "integrator.tolerance = 2 violates");
+  EXPECT_CONTAINS(error_of(kBase, {"integrator.max_iterations=0"}),
+                  "integrator.max_iterations = 0 violates");
+}
+
+TEST(ConfigErrors, UnknownEnumeratedNames) {
+  EXPECT_EQ(error_of(kBase, {"integrator.scheme=implicit"}),
+            "--set integrator.scheme=implicit: integrator.scheme = \"implicit\" must be one of "
+            "\"explicit\"");
+  EXPECT_CONTAINS(error_of(kBase, {"integrator.map=quaternion"}),
+                  "integrator.map = \"quaternion\" must be one of \"cayley\", \"exp\"");
+  EXPECT_CONTAINS(error_of(kBase, {"boundary.end=welded"}),
+                  "boundary.end = \"welded\" must be one of \"free\", \"pinned\", \"clamped\"");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.shape=spiral"}), "beam.shape = \"spiral\" must be one of");
+  const std::string t = kBase + "\n[[loads]]\ntype = \"torque\"\nnode = 1\nvector = [1, 0, 0]\n";
+  EXPECT_EQ(error_of(t), at(t, "type = \"torque\"") +
+                             "loads[0].type = \"torque\" must be one of \"force\", \"moment\", "
+                             "\"gravity\"");
+}
+
+TEST(ConfigErrors, LoadNodeOutOfRangeAndBadProfiles) {
+  const std::string load = "\n[[loads]]\ntype = \"force\"\nnode = 5\nvector = [0, 0, 1]\n";
+  const std::string t1 = kBase + load;
+  EXPECT_EQ(error_of(t1),
+            at(t1, "node = 5") + "loads[0].node = 5 violates 0 ≤ node ≤ 4 (the beam has 5 nodes)");
+  EXPECT_CONTAINS(error_of(kBase + edit(load, "node = 5", "node = -1")),
+                  "loads[0].node = -1 violates");
+  EXPECT_CONTAINS(error_of(kBase + edit(load, "node = 5", "node = \"middle\"")),
+                  "loads[0].node = \"middle\" must be \"start\", \"end\" or an integer index");
+  EXPECT_CONTAINS(error_of(kBase + edit(load, "node = 5", "")), "missing key 'loads[0].node'");
+  const std::string ramp = edit(load, "node = 5", "node = 1\nprofile = \"ramp\"\ntimes = [1, 0]");
+  EXPECT_CONTAINS(error_of(kBase + ramp), "loads[0].times = [1, 0] violates t0 < t1");
+  const std::string table =
+      edit(load, "node = 5", "node = 1\nprofile = \"table\"\ntimes = [0, 1]\nvalues = [1]");
+  EXPECT_CONTAINS(error_of(kBase + table), "loads[0].values has 1 entries");
+  const std::string gravity_node =
+      edit(edit(load, "\"force\"", "\"gravity\""), "node = 5", "node = 1");
+  EXPECT_CONTAINS(error_of(kBase + gravity_node),
+                  "key 'loads[0].node' is not used by type = \"gravity\"");
+}
+
+TEST(ConfigErrors, NanAndInfAreRejectedEverywhere) {
+  const std::string t1 = edit(kBase, "length = 2.0", "length = nan");
+  EXPECT_EQ(error_of(t1), at(t1, "length") + "beam.length = nan must be finite");
+  const std::string t2 = edit(kBase, "rhoA = 1.0", "rhoA = inf");
+  EXPECT_CONTAINS(error_of(t2), "beam.inertia.rhoA = inf must be finite");
+  const std::string t3 = edit(kBase, "rhoJ = [0.02, 0.01, 0.01]", "rhoJ = [0.02, nan, 0.01]");
+  EXPECT_CONTAINS(error_of(t3), "beam.inertia.rhoJ = [0.02, nan, 0.01] must be finite");
+  EXPECT_CONTAINS(error_of(kBase, {"initial.velocity=[0, inf, 0]"}),
+                  "initial.velocity = [0, inf, 0] must be finite");
+}
+
+TEST(ConfigErrors, SectionMaterialAndStiffnessInertiaAreMutuallyExclusive) {
+  const std::string text = kBase +
+                           "\n[beam.section]\ntype = \"circle\"\nradius = 0.1\n"
+                           "\n[beam.material]\ndensity = 1.0\nyoung = 1.0\npoisson = 0.3\n";
+  const std::string m = error_of(text);
+  EXPECT_CONTAINS(m, "cannot be combined with [beam.section]/[beam.material]");
+  EXPECT_EQ(m.rfind(std::string(kSource) + ":", 0), 0u) << m;
+  // And the pairs are pairs.
+  const std::string no_inertia =
+      edit(kBase, "[beam.inertia]\nrhoA = 1.0\nrhoJ = [0.02, 0.01, 0.01]\n", "");
+  EXPECT_CONTAINS(error_of(no_inertia), "missing table [beam.inertia]");
+  const std::string neither =
+      edit(no_inertia, "[beam.stiffness]\nEA = 100.0\nGA = 100.0\nGJ = 1.0\nEI = 1.0\n", "");
+  EXPECT_CONTAINS(error_of(neither), "missing [beam.section] + [beam.material] or");
+}
+
+TEST(ConfigErrors, ShearModulusAndPoissonAreExclusive) {
+  const std::string base = edit(kBase,
+                                "[beam.stiffness]\nEA = 100.0\nGA = 100.0\nGJ = 1.0\nEI = 1.0\n"
+                                "\n[beam.inertia]\nrhoA = 1.0\nrhoJ = [0.02, 0.01, 0.01]\n",
+                                "[beam.section]\ntype = \"rectangle\"\nwidth = 0.1\nheight = 0.2\n"
+                                "\n[beam.material]\ndensity = 1.0\nyoung = 10.0\n");
+  const auto with = [&base](const std::string& keys) {
+    return edit(base, "young = 10.0\n", "young = 10.0\n" + keys);
+  };
+  EXPECT_CONTAINS(error_of(with("shear_modulus = 4.0\npoisson = 0.3\n")),
+                  "beam.material.shear_modulus and beam.material.poisson are mutually exclusive");
+  EXPECT_CONTAINS(error_of(base), "missing key 'beam.material.shear_modulus'");
+  EXPECT_CONTAINS(error_of(with("poisson = 0.7\n")), "beam.material.poisson = 0.7 violates");
+  EXPECT_NO_THROW(parse_config(with("shear_modulus = 4.0\n"), kSource));
+  // A key of another section type is not silently ignored.
+  EXPECT_CONTAINS(error_of(with("poisson = 0.3\n"), {"beam.section.radius=1"}),
+                  "key 'beam.section.radius' is not used by beam.section.type = \"rectangle\"");
+}
+
+TEST(ConfigErrors, KeysOfAnotherShapeAreNotIgnored) {
+  const std::string t1 = edit(kBase, "elements = 4\n", "elements = 4\nradius = 3.0\n");
+  EXPECT_EQ(error_of(t1),
+            at(t1, "radius") + "key 'beam.radius' is only used with beam.shape = \"arc\"");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.shape=arc", "beam.radius=1", "beam.angle_deg=90",
+                                   "beam.direction=[0,1,0]"}),
+                  "key 'beam.direction' is not used with beam.shape = \"arc\"");
+}
+
+TEST(ConfigErrors, ArcNeedsTwoConsistentOfLengthRadiusAngle) {
+  EXPECT_CONTAINS(error_of(kBase, {"beam.shape=arc"}),
+                  "an arc needs two of beam.length, beam.radius, beam.angle_deg");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.shape=arc", "beam.radius=1", "beam.angle_deg=90"}),
+                  "beam.length = 2 does not match beam.radius × beam.angle_deg");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.shape=arc", "beam.radius=0.1"}), "violates angle ≤ 360°");
+  EXPECT_CONTAINS(error_of(kBase, {"beam.shape=arc", "beam.angle_deg=90", "beam.tangent=[0, 1, 0]",
+                                   "beam.toward_center=[0, 2, 0]"}),
+                  "beam.toward_center = [0, 2, 0] violates toward_center not parallel");
+}
+
+TEST(ConfigErrors, MissingRequiredKeys) {
+  EXPECT_CONTAINS(error_of(edit(kBase, "duration = 0.01\n", "")),
+                  "missing key 'integrator.duration'");
+  EXPECT_CONTAINS(error_of(edit(kBase, "length = 2.0\n", "")), "missing key 'beam.length'");
+  EXPECT_CONTAINS(error_of("[integrator]\nduration = 1.0\n"), "missing table [beam]");
+}
+
+TEST(ConfigErrors, InitialConditionsMustMatchTheBeam) {
+  EXPECT_CONTAINS(error_of(kBase + "\n[initial]\ntwists = [[0, 0, 0, 0, 0, 0]]\n"),
+                  "initial.twists has 1 entries, the beam has 5 nodes");
+  EXPECT_CONTAINS(error_of(kBase + "\n[initial]\nvelocity = [1, 0, 0]\n"
+                                   "twists = [[0, 0, 0, 0, 0, 0]]\n"),
+                  "key 'initial.velocity' cannot be combined with initial.twists");
+  EXPECT_CONTAINS(
+      error_of(kBase + "\n[initial]\ntwists = [[0, 0, 0], [0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0],\n"
+                       "          [0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0]]\n"),
+      "initial.twists[0] = [0, 0, 0] must be an array of 6 numbers");
+}
+
+TEST(ConfigErrors, NodeListNeedsTwoDistinctNodes) {
+  const std::string base =
+      edit(edit(kBase, "length = 2.0\n", "shape = \"nodes\"\n"), "elements = 4\n", "");
+  EXPECT_CONTAINS(error_of(base, {"beam.nodes=[{position = [0, 0, 0]}]"}),
+                  "beam.nodes must list at least 2 nodes (has 1)");
+  EXPECT_CONTAINS(error_of(base, {"beam.nodes=[{position = [0, 0, 0]}, {position = [0, 0, 0]}]"}),
+                  "beam.nodes[1].position = [0, 0, 0] coincides with the previous node");
+  EXPECT_CONTAINS(error_of(base, {"beam.nodes=[{position = [0, 0, 0]}, {positon = [1, 0, 0]}]"}),
+                  "unknown key 'beam.nodes[1].positon' (did you mean 'beam.nodes[1].position'?)");
+  EXPECT_CONTAINS(error_of(base, {"beam.elements=3",
+                                  "beam.nodes=[{position = [0, 0, 0]}, {position = [1, 0, 0]}]"}),
+                  "key 'beam.elements' is not used with beam.shape = \"nodes\"");
+}
+
+TEST(ConfigErrors, MissingFileIsAConfigError) {
+  const std::string path = "/nonexistent/dir/none.toml";
+  try {
+    load_config(path);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_CONTAINS(e.what(), path + ": cannot read config file");
+  }
+}
+
+TEST(ConfigErrors, FileInputReportsThePath) {
+  const std::filesystem::path p =
+      std::filesystem::temp_directory_path() / "liebeam_config_test_bad.toml";
+  const std::string text = edit(kBase, "length = 2.0", "length = -3.0");
+  { std::ofstream(p) << text; }
+  try {
+    load_config(p.string());
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), p.string() + ":" + std::to_string(line_of(text, "length")) +
+                                         ":1: beam.length = -3 violates length > 0");
+  }
+  std::filesystem::remove(p);
+}
+
+}  // namespace
+}  // namespace liebeam
