@@ -140,7 +140,9 @@ bool newton_solve(const Function& f, Params* x, double tolerance, int max_iterat
   solver.options.cost_threshold = 0.5 * tolerance * tolerance;
   solver.options.initial_trust_region_radius = 1e30;
   const auto& summary = solver.Solve(f, x);
-  *iterations = summary.iterations;
+  // TinySolver counts loop passes from 1 and exits a capped run one past the
+  // last step taken: report the number of Newton steps.
+  *iterations = std::min(summary.iterations, max_iterations);
   *residual = std::sqrt(2 * summary.final_cost);
   return x->allFinite() && *residual <= tolerance;
 }

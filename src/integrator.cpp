@@ -110,7 +110,7 @@ std::unique_ptr<Integrator> make_integrator(const BeamModel& model,
       os.precision(4);
       os << "dt = " << options.dt << " s exceeds the explicit scheme's stable estimate "
          << est.dt << " s (" << est.branch
-         << " branch); lower dt or set allow_unstable_time_step = true";
+         << " branch); lower dt or set integrator.allow_unstable_time_step = true";
       throw std::invalid_argument(os.str());
     }
   }
