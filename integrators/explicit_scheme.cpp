@@ -42,7 +42,85 @@ Vector6 cayley_momentum(const Vector6& xi, const Vector6& inertia, double dt, Ma
   return f;
 }
 
-/// Any map: automatic differentiation of dτ⁻¹_{Δtξ}ᵀ 𝕁ξ with a 6-Jet.
+/// Exponential map, by hand. With x = Δt ξ = (ω, v), m = 𝕁ξ, W = ω^, V = v^,
+/// A = a^ and the cross-product form of ExpMap::dtau_inv_transpose_times,
+/// <pre>
+///   a = J⁻ᵀ m_v,  u = m_ω − Qᵀa,  f = (J⁻ᵀ u, a),  J⁻ᵀ = I + ½W + d W²,
+///   ∂_ω(J⁻ᵀu)|_u = −½û − d((ω×u)^ + W û) + 2d' (ω×(ω×u)) ωᵀ       (primes: d/dθ²)
+///   ∂_x(Qᵀa)|_a: every chain X₁⋯X_n a (X ∈ {W, V}) differentiates, in the
+///     factor X_i, to −X₁⋯X_{i−1} (X_{i+1}⋯X_n a)^, plus 2(c'S₁ + q₂'S₂ + q₃'S₃) ωᵀ,
+///     S_i the three cross-product groups of Qᵀa;
+///   ∂f/∂ξ = dexp⁻¹_xᵀ 𝕁 + Δt [[∂_ω(J⁻ᵀu) − J⁻ᵀ(∂_ω(Qᵀa) + Qᵀ ∂_ω a), −J⁻ᵀ ∂_v(Qᵀa)],
+///                              [∂_ω(J⁻ᵀm_v), 0]].
+/// </pre>
+/// The value is ExpMap::dtau_inv_transpose_times itself (bit-identical with
+/// and without J).
+Vector6 exp_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J) {
+  const Vector6 x = dt * xi;
+  const Vector6 m = inertia.cwiseProduct(xi);
+  const Vector6 f = ExpMap::dtau_inv_transpose_times<double>(x, m);
+  if (!J) return f;
+  const Vector3 w = x.head<3>(), v = x.tail<3>();
+  const Vector3 mw = m.head<3>(), mv = m.tail<3>();
+  const double theta2 = w.squaredNorm();
+  const auto k = detail::so3_coefficients(theta2);
+  const double d = detail::so3_dinv_coefficient(theta2);
+  const auto dk = detail::so3_coefficient_derivatives(theta2, k);
+  const Matrix3 I = Matrix3::Identity();
+  const Matrix3 W = hat3<double>(w), V = hat3<double>(v);
+  const Matrix3 WW = W * W;
+  const Matrix3 JiT = I + 0.5 * W + d * WW;  // J⁻ᵀ
+  // ∂_ω(J⁻ᵀu) at fixed u.
+  auto dJiT = [&](const Vector3& u) -> Matrix3 {
+    const Vector3 wu = w.cross(u);
+    const Matrix3 U = hat3<double>(u);
+    return -0.5 * U - d * (hat3<double>(wu) + W * U) + (2 * dk.d) * w.cross(wu) * w.transpose();
+  };
+  const Vector3 a = f.tail<3>();
+  const Vector3 Wa = w.cross(a), Va = v.cross(a);
+  const Vector3 VWa = v.cross(Wa), WVa = w.cross(Va), WWa = w.cross(Wa);
+  const Vector3 WVWa = w.cross(VWa), VWWa = v.cross(WWa), WWVa = w.cross(WVa);
+  const Vector3 S1 = VWa + WVa - WVWa;
+  const Vector3 S2 = 3 * WVWa - VWWa - WWVa;
+  const Vector3 S3 = w.cross(WVWa) + w.cross(VWWa);
+  const Vector3 QTa = -0.5 * Va + k.c * S1 + k.q2 * S2 + k.q3 * S3;
+  // Qᵀ = −½V + c(VW + WV − WVW) + q₂(3WVW − VWW − WWV) + q₃(WWVW + WVWW).
+  const Matrix3 VW = V * W, WV = W * V;
+  const Matrix3 WVW = WV * W;
+  const Matrix3 QT = -0.5 * V + k.c * (VW + WV - WVW) + k.q2 * (3 * WVW - VW * W - W * WV) +
+                     k.q3 * (W * WVW + WVW * W);
+  const Matrix3 A = hat3<double>(a), hWa = hat3<double>(Wa), hVa = hat3<double>(Va);
+  const Matrix3 hVWa = hat3<double>(VWa), hWWa = hat3<double>(WWa);
+  const Matrix3 VA = V * A, WA = W * A, VhWa = V * hWa, VWA = V * WA;
+  // ∂_ω(Qᵀa) and ∂_v(Qᵀa) at fixed a, the terms with a leading W factored out.
+  Matrix3 Dw = -k.c * (VA + hVa - hVWa) +
+               k.q2 * (-3 * hVWa + VhWa + VWA + hat3<double>(WVa)) -
+               k.q3 * (hat3<double>(WVWa) + hat3<double>(VWWa)) +
+               W * Matrix3((k.c - 3 * k.q2) * VA + k.q2 * hVa -
+                           k.q3 * (hVWa + W * VA + VhWa + VWA)) +
+               2 * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3) * w.transpose();
+  const Matrix3 Dv = 0.5 * A - k.c * hWa + k.q2 * hWWa +
+                     W * Matrix3(-k.c * A + (k.c - 3 * k.q2) * hWa + k.q2 * WA -
+                                 k.q3 * (W * hWa + hWWa));
+  const Matrix3 da_w = dJiT(mv);
+  Dw += QT * da_w;
+  const Vector3 u = mw - QTa;
+  const Vector3 Iw = inertia.head<3>(), Iv = inertia.tail<3>();
+  J->topLeftCorner<3, 3>() = JiT * Iw.asDiagonal() + dt * (dJiT(u) - JiT * Dw);
+  J->topRightCorner<3, 3>() = -(JiT * (QT * JiT * Iv.asDiagonal() + dt * Dv));
+  J->bottomLeftCorner<3, 3>() = dt * da_w;
+  J->bottomRightCorner<3, 3>() = JiT * Iv.asDiagonal();
+  return f;
+}
+
+}  // namespace
+
+namespace detail {
+
+/// Any map: automatic differentiation of dτ⁻¹_{Δtξ}ᵀ 𝕁ξ with a 6-Jet. No longer
+/// on the hot path (both maps have hand-derived Jacobians above); kept, with
+/// external linkage and instantiated for both maps, as the reference that
+/// tests/exp_jacobian_test.cpp checks exp_momentum against.
 template <typename Map>
 Vector6 autodiff_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J) {
   if (!J) return Map::dtau_inv_transpose_times(Vector6(dt * xi), Vector6(inertia.cwiseProduct(xi)));
@@ -60,7 +138,10 @@ Vector6 autodiff_momentum(const Vector6& xi, const Vector6& inertia, double dt, 
   return out;
 }
 
-}  // namespace
+template Vector6 autodiff_momentum<CayleyMap>(const Vector6&, const Vector6&, double, Matrix6*);
+template Vector6 autodiff_momentum<ExpMap>(const Vector6&, const Vector6&, double, Matrix6*);
+
+}  // namespace detail
 
 template <>
 Vector6 ExplicitNodeEquation<CayleyMap>::momentum(const Vector6& xi, const Vector6& inertia,
@@ -71,7 +152,7 @@ Vector6 ExplicitNodeEquation<CayleyMap>::momentum(const Vector6& xi, const Vecto
 template <>
 Vector6 ExplicitNodeEquation<ExpMap>::momentum(const Vector6& xi, const Vector6& inertia,
                                                double dt, Matrix6* J) {
-  return autodiff_momentum<ExpMap>(xi, inertia, dt, J);
+  return exp_momentum(xi, inertia, dt, J);
 }
 
 // ---------------------------------------------------------------------------
@@ -204,7 +285,6 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   for (int a = 0; a < n; ++a) pi_minus_[a] = d.inertia().cwiseProduct(xi_[a]);
   stress_left_.assign(d.elements(), Vector6::Zero());
   stress_right_.assign(d.elements(), Vector6::Zero());
-  rhs_.assign(n, Vector6::Zero());
   load_.assign(n, Vector6::Zero());
   update_stress(g_, &potential_);
   potential_prev_ = potential_;

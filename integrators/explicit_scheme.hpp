@@ -59,6 +59,14 @@ struct ExplicitNodeEquation {
   static Vector6 momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J);
 };
 
+namespace detail {
+/// f(ξ) = dτ⁻¹_{Δtξ}ᵀ 𝕁 ξ and ∂f/∂ξ by automatic differentiation (ceres::Jet):
+/// the reference the hand-derived Jacobians of both maps are tested against
+/// (tests/exp_jacobian_test.cpp). Instantiated for CayleyMap and ExpMap.
+template <typename Map>
+Vector6 autodiff_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J);
+}  // namespace detail
+
 /// The explicit scheme for retraction Map.
 template <typename Map>
 class ExplicitScheme final : public Integrator {
@@ -83,7 +91,6 @@ class ExplicitScheme final : public Integrator {
   std::vector<Vector6> pi_minus_;
   /// Per-element stress pushed to its two nodes: dτ⁻¹_{ℓη}ᵀλ and dτ⁻¹_{−ℓη}ᵀλ.
   std::vector<Vector6> stress_left_, stress_right_;
-  std::vector<Vector6> rhs_;
   /// Spatial load (moment, force) of each node at time().
   std::vector<Vector6> load_;
   double potential_prev_ = 0, potential_ = 0;

@@ -45,6 +45,26 @@ inline constexpr double kDinv[] = {1.0 / 12, 1.0 / 720, 1.0 / 30240, 1.0 / 12096
                                   1.0 / 47900160, 691.0 / 1307674368000.0,
                                   1.0 / 74724249600.0, 3617.0 / 10670622842880000.0,
                                   43867.0 / 5109094217170944000.0};
+// Derivatives with respect to θ² (sympy; the first two to θ¹⁶, used for θ² < 1;
+// the third to θ¹⁸, used for θ² < 0.25). Truncation is below 1e-19 relative.
+// dc/dθ² = −q₃ exactly, so c needs no series of its own.
+// dq₂/dθ² = (c − 4q₂)/(2θ²)
+inline constexpr double kQ2Prime[] = {-1.0 / 720, 1.0 / 20160, -1.0 / 1209600, 1.0 / 119750400,
+                                      -1.0 / 17435658240, 1.0 / 3487131648000,
+                                      -1.0 / 914624815104000, 1.0 / 304112751022080000.0,
+                                      -1.0 / 124888969753067520000.0};
+// dq₃/dθ² = (c/2 − q₂ − 5q₃)/(2θ²)
+inline constexpr double kQ3Prime[] = {-1.0 / 2520, 1.0 / 60480, -1.0 / 3326400, 1.0 / 311351040,
+                                      -1.0 / 43589145600, 1.0 / 8468748288000,
+                                      -1.0 / 2172233935872000, 1.0 / 709596419051520000.0,
+                                      -1.0 / 287244630432055296000.0};
+// dd/dθ² = (4q₂ − c)/(4bθ²)  (d the J⁻¹ coefficient below, b = (1 − cosθ)/θ²)
+inline constexpr double kDinvPrime[] = {1.0 / 720, 1.0 / 15120, 1.0 / 403200, 1.0 / 11975040,
+                                        691.0 / 261534873600, 1.0 / 12454041600,
+                                        3617.0 / 1524374691840000,
+                                        43867.0 / 638636777146368000.0,
+                                        174611.0 / 89206406966476800000.0,
+                                        77683.0 / 1410110003939180544000.0};
 // asin(s)/s in s²
 inline constexpr double kAsinc[] = {1.0, 1.0 / 6, 3.0 / 40, 5.0 / 112, 35.0 / 1152,
                                    63.0 / 2816, 231.0 / 13312, 143.0 / 10240,
@@ -97,6 +117,41 @@ T so3_dinv_coefficient(const T& theta2) {
   if (theta2 < T(kDinvTheta2)) return horner(theta2, kDinv);
   const T th = sqrt(theta2);
   return (T(1) - th * sin(th) / (T(2) * (T(1) - cos(th)))) / theta2;
+}
+
+
+/// Derivatives with respect to θ² of c, q₂, q₃ (of So3Coefficients) and of d
+/// (so3_dinv_coefficient), for the exponential map's analytic Jacobians.
+template <typename T>
+struct So3CoefficientDerivatives {
+  T c, q2, q3, d;
+};
+
+/// Above the series thresholds the closed forms are written through the
+/// coefficients themselves (identities checked with sympy):
+/// <pre>
+///   c' = −q₃,  q₂' = (c − 4q₂)/(2θ²),  q₃' = (c/2 − q₂ − 5q₃)/(2θ²),  d' = (4q₂ − c)/(4bθ²)
+/// </pre>
+/// which cancel only ~60 (q₂', d') and ~200 (q₃') ulps at θ² = 1 (d' ~240 at
+/// θ² = 0.25), against ~10⁴ for the expanded trigonometric forms. `k` must be
+/// so3_coefficients(theta2).
+template <typename T>
+So3CoefficientDerivatives<T> so3_coefficient_derivatives(const T& theta2,
+                                                         const So3Coefficients<T>& k) {
+  So3CoefficientDerivatives<T> dk;
+  dk.c = -k.q3;
+  if (theta2 < T(kSeriesTheta2)) {
+    dk.q2 = horner(theta2, kQ2Prime);
+    dk.q3 = horner(theta2, kQ3Prime);
+  } else {
+    dk.q2 = (k.c - T(4) * k.q2) / (T(2) * theta2);
+    dk.q3 = (k.c / T(2) - k.q2 - T(5) * k.q3) / (T(2) * theta2);
+  }
+  if (theta2 < T(kDinvTheta2))
+    dk.d = horner(theta2, kDinvPrime);
+  else
+    dk.d = (T(4) * k.q2 - k.c) / (T(4) * k.b * theta2);
+  return dk;
 }
 
 }  // namespace detail

@@ -1,0 +1,200 @@
+// The hand-derived Jacobian of f(ξ) = dexp⁻¹_{Δtξ}ᵀ 𝕁ξ (exp_momentum, behind
+// ExplicitNodeEquation<ExpMap>::momentum) against the ceres::Jet reference
+// detail::autodiff_momentum<ExpMap>, at random ξ, inertias and Δt, for
+// rotation increments θ = |Δtω| from 1e-9 to 3 and on both sides of the
+// series thresholds θ² = 0.25 and θ² = 1. Also the θ²-derivative series and
+// closed forms of se3_impl.hpp against 50-digit reference values.
+
+#include <gtest/gtest.h>
+
+#include <ceres/jet.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <vector>
+
+#include "integrators/explicit_scheme.hpp"
+#include "liebeam/retraction.hpp"
+
+namespace liebeam {
+namespace {
+
+constexpr double kTolerance = 1e-12;
+
+double relative_difference(const Matrix6& a, const Matrix6& b) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), 1e-300);
+}
+
+/// Rotation increments θ = |Δtω| to test: tiny, moderate, large, and both sides
+/// of (and exactly on) θ² = 0.25 and θ² = 1.
+std::vector<double> rotation_increments() {
+  std::vector<double> th = {0.0, 1e-9, 1e-7, 1e-5, 1e-3, 1e-2, 0.1, 0.3, 0.7, 1.3, 1.7, 2.0,
+                            2.5, 2.9, 3.0};
+  for (double s : {0.25, 1.0})
+    for (double rel : {-1e-3, -1e-8, -1e-14, 0.0, 1e-14, 1e-8, 1e-3})
+      th.push_back(std::sqrt(s * (1 + rel)));
+  th.push_back(std::nextafter(0.5, 0.0));
+  th.push_back(std::nextafter(1.0, 0.0));
+  th.push_back(std::nextafter(1.0, 2.0));
+  return th;
+}
+
+TEST(ExpJacobian, MatchesJetAtRandomPoints) {
+  std::mt19937_64 rng(20261213);
+  std::uniform_real_distribution<double> unit(-1, 1), logu(-4, 2), logdt(-6, 0), lin(0, 2);
+  double worst = 0, worst_part = 0;
+  std::ostringstream worst_case;
+  int cases = 0;
+  for (double theta : rotation_increments()) {
+    for (int rep = 0; rep < 200; ++rep) {
+      const double dt = std::pow(10.0, logdt(rng));
+      Vector3 dir(unit(rng), unit(rng), unit(rng));
+      dir.normalize();
+      Vector3 vdir(unit(rng), unit(rng), unit(rng));
+      // Δt|v| from 0 to 2, or tiny.
+      const double vmag = rep % 5 == 0 ? 1e-9 : lin(rng);
+      Vector6 xi;
+      xi.head<3>() = (theta / dt) * dir;
+      xi.tail<3>() = (vmag / dt) * vdir.normalized();
+      Vector6 inertia;
+      for (int i = 0; i < 6; ++i) inertia[i] = std::pow(10.0, logu(rng));
+      Matrix6 Ja, Jj;
+      const Vector6 fa = ExplicitNodeEquation<ExpMap>::momentum(xi, inertia, dt, &Ja);
+      const Vector6 fj = detail::autodiff_momentum<ExpMap>(xi, inertia, dt, &Jj);
+      const Vector6 f0 = ExplicitNodeEquation<ExpMap>::momentum(xi, inertia, dt, nullptr);
+      ASSERT_TRUE(Ja.allFinite()) << "theta " << theta;
+      // The value is the same function with and without the Jacobian, and
+      // the Jet's value part to round-off.
+      ASSERT_EQ(fa, f0);
+      ASSERT_LE((fa - fj).cwiseAbs().maxCoeff(), 1e-14 * fj.cwiseAbs().maxCoeff());
+      const double e = relative_difference(Ja, Jj);
+      ++cases;
+      if (e > worst) {
+        worst = e;
+        worst_case.str("");
+        worst_case.precision(17);
+        worst_case << "theta " << theta << " dt " << dt << " xi " << xi.transpose()
+                   << " inertia " << inertia.transpose() << "\nanalytic\n"
+                   << Ja << "\njet\n"
+                   << Jj;
+      }
+      EXPECT_LE(e, kTolerance) << "theta " << theta << " dt " << dt << " vmag " << vmag;
+      // The Δt ∂_x part alone (J − dexp⁻¹ᵀ𝕁), where it is not swamped by the
+      // first: checks the coefficient-derivative terms with their own scale.
+      const Matrix6 S = ExpMap::dtau_inv<double>(Vector6(dt * xi)).transpose() *
+                        inertia.asDiagonal();
+      const Matrix6 Da = Ja - S, Dj = Jj - S;
+      if (Dj.cwiseAbs().maxCoeff() > 1e-2 * Jj.cwiseAbs().maxCoeff()) {
+        const double ed = relative_difference(Da, Dj);
+        worst_part = std::max(worst_part, ed);
+        EXPECT_LE(ed, 1e-10) << "theta " << theta << " dt " << dt << " vmag " << vmag;
+      }
+    }
+  }
+  std::cout << cases << " cases, worst relative difference " << worst
+            << " (Δt ∂_x part alone: " << worst_part << ")\n";
+  EXPECT_LE(worst, kTolerance) << worst_case.str();
+}
+
+TEST(ExpJacobian, PureRotationAndPureTranslation) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  for (double theta : rotation_increments()) {
+    for (int mode = 0; mode < 2; ++mode) {
+      const double dt = 1e-3;
+      Vector6 xi = Vector6::Zero();
+      Vector3 dir(unit(rng), unit(rng), unit(rng));
+      dir.normalize();
+      if (mode == 0) xi.head<3>() = (theta / dt) * dir;  // v = 0 (pinned nodes)
+      else xi.tail<3>() = (theta / dt) * dir;            // ω = 0
+      const Vector6 inertia(0.3, 0.2, 0.5, 7, 11, 13);
+      Matrix6 Ja, Jj;
+      ExplicitNodeEquation<ExpMap>::momentum(xi, inertia, dt, &Ja);
+      detail::autodiff_momentum<ExpMap>(xi, inertia, dt, &Jj);
+      EXPECT_LE(relative_difference(Ja, Jj), kTolerance) << "theta " << theta << " mode " << mode;
+    }
+  }
+}
+
+/// The θ²-derivatives of c, q₂, q₃, d against 50-digit values (mpmath,
+/// numerical differentiation of the closed forms at the exact double θ²), on
+/// both sides of θ² = 0.25 and θ² = 1 and up to θ = 3. Also prints the Jet
+/// derivatives of the coefficient functions' own errors, for comparison.
+TEST(ExpJacobian, CoefficientDerivativesMatchReference) {
+  struct Row {
+    double s, c, q2, q3, d;
+  };
+  const Row rows[] = {
+      {0x1.2725dd1d243acp-60, -0.0083333333333333333333, -0.0013888888888888888889,
+       -0.0003968253968253968254, 0.0013888888888888888889},
+      {0x1.0c6f7a0b5ed8dp-20, -0.0083333329365079447751, -0.0013888888392857151124,
+       -0.00039682538029100559163, 0.0013888889550264575066},
+      {0x1.47ae147ae147bp-7, -0.0083293659059844556801, -0.0013883929398064646855,
+       -0.00039666008296937139322, 0.0013895505126496710231},
+      {0x1.70a3d70a3d70ap-4, -0.0082976859389054684645, -0.001384431293519273551,
+       -0.00039533973431233255511, 0.0013948614201774307604},
+      {0x1.fffffffffffffp-3, -0.0082346421212377158233, -0.001376539634955667258,
+       -0.00039271053792807603209, 0.001405579605540907762},
+      {0x1.0000000000000p-2, -0.0082346421212377158124, -0.0013765396349556672566,
+       -0.00039271053792807603163, 0.0014055796055409077638},
+      {0x1.0000000000001p-2, -0.0082346421212377157906, -0.0013765396349556672539,
+       -0.00039271053792807603072, 0.0014055796055409077676},
+      {0x1.f5c28f5c28f5cp-2, -0.0081408620993298547106, -0.0013647808495501134492,
+       -0.00038879534856133761117, 0.0014219017615387177854},
+      {0x1.fffffffffffffp-1, -0.007944675722225098764, -0.0013401041402276881335,
+       -0.00038058844160673216965, 0.0014575928456183325033},
+      {0x1.0000000000000p+0, -0.0079446757222250987217, -0.0013401041402276881281,
+       -0.00038058844160673216788, 0.0014575928456183325112},
+      {0x1.0000000000001p+0, -0.0079446757222250986372, -0.0013401041402276881175,
+       -0.00038058844160673216434, 0.001457592845618332527},
+      {0x1.b0a3d70a3d70ap+0, -0.0076858331506902547502, -0.0013073808742691581672,
+       -0.00036972557378953846541, 0.0015081707469260173448},
+      {0x1.0000000000000p+2, -0.0068720944754479709346, -0.0012031836520530768969,
+       -0.00033529803370607018101, 0.0016992357303663318005},
+      {0x1.9000000000000p+2, -0.0061528295875624767015, -0.0011092088792517762576,
+       -0.00030447839929099905739, 0.0019244871523524979421},
+      {0x1.2000000000000p+3, -0.0053635030576523908681, -0.0010036968709038544837,
+       -0.00027016889838036603392, 0.002269674848916882159},
+  };
+  using Jet = ceres::Jet<double, 1>;
+  auto rel = [](double a, double ref) { return std::abs(a - ref) / std::abs(ref); };
+  double worst = 0, worst_jet = 0;
+  for (const Row& r : rows) {
+    const auto k = detail::so3_coefficients(r.s);
+    const auto dk = detail::so3_coefficient_derivatives(r.s, k);
+    const double e = std::max({rel(dk.c, r.c), rel(dk.q2, r.q2), rel(dk.q3, r.q3), rel(dk.d, r.d)});
+    worst = std::max(worst, e);
+    EXPECT_LE(e, 2e-12) << "theta2 " << r.s << ": c' " << rel(dk.c, r.c) << " q2' "
+                        << rel(dk.q2, r.q2) << " q3' " << rel(dk.q3, r.q3) << " d' "
+                        << rel(dk.d, r.d);
+    const Jet sj(r.s, 0);
+    const auto kj = detail::so3_coefficients(sj);
+    const Jet dj = detail::so3_dinv_coefficient(sj);
+    worst_jet = std::max({worst_jet, rel(kj.c.v[0], r.c), rel(kj.q2.v[0], r.q2),
+                          rel(kj.q3.v[0], r.q3), rel(dj.v[0], r.d)});
+  }
+  std::cout << "worst relative error of the θ²-derivatives " << worst << " (Jets: " << worst_jet
+            << ")\n";
+}
+
+TEST(ExpJacobian, CayleyStillMatchesJet) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  for (int rep = 0; rep < 200; ++rep) {
+    Vector6 xi, inertia;
+    for (int i = 0; i < 6; ++i) {
+      xi[i] = 300 * unit(rng);
+      inertia[i] = 1 + unit(rng);
+    }
+    Matrix6 Ja, Jj;
+    ExplicitNodeEquation<CayleyMap>::momentum(xi, inertia, 1e-3, &Ja);
+    detail::autodiff_momentum<CayleyMap>(xi, inertia, 1e-3, &Jj);
+    EXPECT_LE(relative_difference(Ja, Jj), kTolerance);
+  }
+}
+
+}  // namespace
+}  // namespace liebeam
