@@ -286,6 +286,7 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   stress_left_.assign(d.elements(), Vector6::Zero());
   stress_right_.assign(d.elements(), Vector6::Zero());
   load_.assign(n, Vector6::Zero());
+  inv_sqrt_inertia_ = d.inertia().cwiseSqrt().cwiseInverse();
   update_stress(g_, &potential_);
   potential_prev_ = potential_;
   for (int a = 0; a < n; ++a) load_[a] = d.spatial_load(a, 0.0);
@@ -316,7 +317,7 @@ bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, int* 
   const Discretisation& d = discretisation();
   const IntegratorOptions& o = options();
   const Vector6& inertia = d.inertia();
-  const Vector6 inv_sqrt = inertia.cwiseSqrt().cwiseInverse();
+  const Vector6& inv_sqrt = inv_sqrt_inertia_;
   switch (d.support(a)) {
     case Support::kClamped:
       xi->setZero();
@@ -371,7 +372,8 @@ StepStatus ExplicitScheme<Map>::do_step() {
   StepStatus status;
   for (int a = 0; a <= N; ++a) {
     // (2.2): p_a = π_a^− + (Δt/m_a)[dτ⁻¹_{ℓη_a}ᵀλ_a − dτ⁻¹_{−ℓη_{a−1}}ᵀλ_{a−1} + f_a]
-    Vector6 force = d.body_load(a, g_[a], t);
+    // load_[a] is the spatial load at t, kept from the previous step's work.
+    Vector6 force = Discretisation::to_body(g_[a], load_[a]);
     if (a < N) force += stress_left_[a];
     if (a > 0) force -= stress_right_[a - 1];
     const Vector6 p = pi_minus_[a] + (dt / d.node_length(a)) * force;

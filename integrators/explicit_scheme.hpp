@@ -93,6 +93,8 @@ class ExplicitScheme final : public Integrator {
   std::vector<Vector6> stress_left_, stress_right_;
   /// Spatial load (moment, force) of each node at time().
   std::vector<Vector6> load_;
+  /// 𝕁^{−½}, the scaling of the node residuals.
+  Vector6 inv_sqrt_inertia_ = Vector6::Ones();
   double potential_prev_ = 0, potential_ = 0;
   double work_ = 0, work_prev_ = 0;
 };

@@ -71,8 +71,10 @@ class Discretisation {
   Vector6 spatial_load(int a, double t) const;
   /// The same load as a body-frame wrench at the node: (Rᵀ M, Rᵀ F), the
   /// f_a of DESIGN.md §2 already multiplied by the node length.
-  Vector6 body_load(int a, const Se3& g, double t) const {
-    const Vector6 w = spatial_load(a, t);
+  Vector6 body_load(int a, const Se3& g, double t) const { return to_body(g, spatial_load(a, t)); }
+  /// A spatial (moment, force) applied at the node of pose g, in the body
+  /// frame: (Rᵀ M, Rᵀ F).
+  static Vector6 to_body(const Se3& g, const Vector6& w) {
     return twist<double>(g.R.transpose() * w.head<3>(), g.R.transpose() * w.tail<3>());
   }
   /// True when some load is present (skips the load evaluation otherwise).
