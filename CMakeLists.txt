@@ -18,6 +18,8 @@ include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)   # libeigen3-dev
 find_package(Ceres 2.1 REQUIRED)              # libceres-dev
 find_package(tomlplusplus 3 REQUIRED)         # libtomlplusplus-dev
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+find_package(SndFile 1.0.28 REQUIRED)         # libsndfile1-dev (WAV output; cmake/FindSndFile.cmake)
 
 set(LIEBEAM_WARNINGS -Wall -Wextra -Wpedantic)
 
@@ -35,7 +37,7 @@ target_include_directories(liebeam
     ${PROJECT_SOURCE_DIR})
 target_link_libraries(liebeam
   PUBLIC Eigen3::Eigen Ceres::ceres
-  PRIVATE tomlplusplus::tomlplusplus)
+  PRIVATE tomlplusplus::tomlplusplus SndFile::sndfile)
 target_compile_features(liebeam PUBLIC cxx_std_20)
 target_compile_options(liebeam PRIVATE ${LIEBEAM_WARNINGS})
 set_target_properties(liebeam PROPERTIES POSITION_INDEPENDENT_CODE ON
@@ -75,6 +77,7 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/liebeamConfigVersion.cmak
   COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/liebeamConfig.cmake
               ${PROJECT_BINARY_DIR}/liebeamConfigVersion.cmake
+              ${PROJECT_SOURCE_DIR}/cmake/FindSndFile.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/liebeam)
 
 # ---------------------------------------------------------------- tests, benchmarks

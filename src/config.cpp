@@ -70,6 +70,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <numbers>
@@ -155,6 +156,16 @@ const Schema& schema() {
                                "torsion_constant"})));
     r.children.emplace_back("static", values({"map", "load_steps", "tolerance", "max_iterations",
                                               "max_bisections"}));
+    r.children.emplace_back(
+        "excitation", values({"type", "position", "direction", "pluck", "amplitude", "pulse_force",
+                              "pulse_duration", "hammer_mass", "hammer_velocity",
+                              "felt_stiffness", "felt_exponent", "file"}));
+    r.children.emplace_back(
+        "losses", values({"model", "b1", "b2", "t60_frequencies", "t60", "air_density",
+                          "air_viscosity", "viscoelastic_loss", "thermoelastic_loss"}));
+    r.children.emplace_back(
+        "audio", values({"sample_rate", "oversampling", "duration", "pickups", "quantity",
+                         "direction", "file", "format", "normalize", "gain"}));
     return r;
   }();
   return root;
@@ -1096,6 +1107,128 @@ StringSetup read_string(const View& str, BeamModel* model) {
   return st;
 }
 
+/// A transverse unit direction (⟂ E₁), default E₂.
+Vector3 read_transverse(const View& v, const char* k) {
+  const Vector3 d = v.direction_or(k, Vector3::UnitY());
+  if (std::abs(d.x()) > 1e-12)
+    v.violates(k, std::string(k) + " ⟂ the string axis [1, 0, 0]");
+  return d;
+}
+
+/// [excitation] (README "Sound"). A relative force file is taken from the
+/// config file's folder.
+Excitation read_excitation(const View& v, const std::string& source) {
+  Excitation e;
+  const std::string type = v.choice("type", nullptr, {"pluck", "strike", "force-file"});
+  e.type = type == "pluck" ? Excitation::Type::kPluck
+         : type == "strike" ? Excitation::Type::kStrike : Excitation::Type::kForceFile;
+  e.position = v.number_or("position", e.position);
+  if (!(e.position > 0 && e.position < 1)) v.violates("position", "0 < position < 1 (a fraction of the length)");
+  e.direction = read_transverse(v, "direction");
+  if (e.type == Excitation::Type::kPluck) {
+    const std::string pluck = v.choice("pluck", "release", {"release", "pulse"});
+    if (pluck == "release") {
+      e.pluck = Excitation::PluckShape::kRelease;
+      e.amplitude = v.opt_positive("amplitude").value_or(e.amplitude);
+    } else {
+      e.pluck = Excitation::PluckShape::kPulse;
+      e.pulse_force = v.opt_positive("pulse_force").value_or(e.pulse_force);
+      e.pulse_duration = v.opt_positive("pulse_duration").value_or(e.pulse_duration);
+    }
+  } else if (e.type == Excitation::Type::kStrike) {
+    e.hammer_mass = v.opt_positive("hammer_mass").value_or(e.hammer_mass);
+    e.hammer_velocity = v.opt_positive("hammer_velocity").value_or(e.hammer_velocity);
+    e.felt_stiffness = v.opt_positive("felt_stiffness").value_or(e.felt_stiffness);
+    e.felt_exponent = v.number_or("felt_exponent", e.felt_exponent);
+    if (!(e.felt_exponent >= 1)) v.violates("felt_exponent", "felt_exponent ≥ 1");
+  } else {
+    const auto file = v.opt_string("file");
+    if (!file) v.missing("file", " (the force time series, CSV 'time,force')");
+    if (file->empty()) v.violates("file", "a non-empty path");
+    std::filesystem::path p(*file);
+    const std::filesystem::path src(source);
+    if (p.is_relative() && source.find('<') == std::string::npos && src.has_parent_path())
+      p = src.parent_path() / p;
+    e.force_file = p.string();
+  }
+  library_check(v.where(), [&] { e.validate(); });
+  return e;
+}
+
+/// [losses]: model = "none" | "decay" (b1, b2) | "t60" (t60_frequencies,
+/// t60) | "physical"; the model may be left out when b1/b2 or t60 say it.
+Losses read_losses(const View& v) {
+  Losses l;
+  if (!v.present()) return l;
+  const char* def = v.has("t60") || v.has("t60_frequencies") ? "t60"
+                  : (v.has("b1") || v.has("b2"))            ? "decay" : nullptr;
+  const std::string model = v.choice("model", def, {"none", "decay", "t60", "physical"});
+  const auto non_negative = [&](const char* k, double d) {
+    const double x = v.number_or(k, d);
+    if (!(x >= 0)) v.violates(k, std::string(k) + " ≥ 0");
+    return x;
+  };
+  if (model == "none") {
+    l.model = Losses::Model::kNone;
+  } else if (model == "decay") {
+    l.model = Losses::Model::kDecay;
+    l.b1 = non_negative("b1", 0);
+    l.b2 = non_negative("b2", 0);
+  } else if (model == "t60") {
+    l.model = Losses::Model::kT60;
+    const auto f = v.opt_numbers("t60_frequencies", 2);
+    const auto t = v.opt_numbers("t60", 2);
+    if (!f) v.missing("t60_frequencies", " (two frequencies [Hz], ascending)");
+    if (!t) v.missing("t60", " (the two T60s [s], amplitude −60 dB)");
+    if (!((*f)[0] > 0 && (*f)[1] > (*f)[0])) v.violates("t60_frequencies", "0 < f1 < f2");
+    if (!((*t)[0] > 0 && (*t)[1] > 0)) v.violates("t60", "T60 > 0");
+    l.t60_low = {(*f)[0], (*t)[0]};
+    l.t60_high = {(*f)[1], (*t)[1]};
+  } else {
+    l.model = Losses::Model::kPhysical;
+    l.air_density = non_negative("air_density", l.air_density);
+    l.air_viscosity = non_negative("air_viscosity", l.air_viscosity);
+    l.viscoelastic_loss = non_negative("viscoelastic_loss", l.viscoelastic_loss);
+    l.thermoelastic_loss = non_negative("thermoelastic_loss", l.thermoelastic_loss);
+  }
+  library_check(v.where(), [&] { l.validate(); });
+  return l;
+}
+
+/// [audio] (README "Sound"); its defaults when the table is absent.
+AudioOptions read_audio(const View& v) {
+  AudioOptions a;
+  a.sample_rate = static_cast<int>(v.integer_in("sample_rate", a.sample_rate, 1, 1'000'000));
+  if (a.sample_rate != 44100 && a.sample_rate != 48000 && a.sample_rate != 96000)
+    v.violates("sample_rate", "sample_rate ∈ {44100, 48000, 96000}");
+  a.oversampling = static_cast<int>(v.integer_in("oversampling", a.oversampling, 1, 64));
+  a.duration = v.opt_positive("duration").value_or(a.duration);
+  if (const auto p = v.opt_numbers("pickups")) {
+    if (p->empty()) v.violates("pickups", "at least one pickup");
+    for (double x : *p)
+      if (!(x > 0 && x < 1)) v.violates("pickups", "0 < pickup < 1 (fractions of the length)");
+    a.pickups = *p;
+  }
+  const std::string q = v.choice("quantity", "velocity", {"displacement", "velocity", "bridge-force"});
+  a.quantity = q == "displacement" ? AudioOptions::Quantity::kDisplacement
+             : q == "velocity"     ? AudioOptions::Quantity::kVelocity
+                                   : AudioOptions::Quantity::kBridgeForce;
+  a.direction = read_transverse(v, "direction");
+  a.file = v.opt_string("file").value_or(a.file);
+  if (a.file.empty() || a.file.find('/') != std::string::npos)
+    v.violates("file", "a plain file name (written in the output folder)");
+  const std::string fmt = v.choice("format", "float", {"float", "pcm24"});
+  a.format = fmt == "float" ? AudioOptions::SampleFormat::kFloat : AudioOptions::SampleFormat::kPcm24;
+  a.normalize = v.boolean_or("normalize", true);
+  if (a.normalize) {
+    v.forbid({"gain"}, "is only used with audio.normalize = false");
+  } else {
+    a.gain = v.opt_positive("gain").value_or(a.gain);
+  }
+  library_check(v.where(), [&] { a.validate(); });
+  return a;
+}
+
 SimulationConfig build(const toml::table& root, Context* ctx) {
   const View top(&root, "", ctx, ctx->source);
   const View beam = top.table("beam");
@@ -1145,7 +1278,44 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
                           (root.contains("static") ? "; a config with [static] runs with "
                                                      "`liebeam static`"
                                                    : ""));
-  cfg.integrator = read_integrator(integrator, &cfg.duration, simulate);
+  // Sound: [excitation], [losses], [audio] need a [string]. With [audio],
+  // simulate steps at 1/(sample_rate · oversampling) for audio.duration.
+  const View excitation = top.table("excitation"), losses = top.table("losses"),
+             audio = top.table("audio");
+  const bool synth = ctx->use == ConfigUse::kSynth;
+  if (!cfg.string) {
+    for (const View* v : {&excitation, &losses, &audio})
+      if (v->present())
+        fail(v->where(), "[" + v->path() + "] needs a [string] config (sound is made by strings)");
+  }
+  if (cfg.string && (synth || audio.present())) {
+    if (!excitation.present()) fail(ctx->source, "missing table [excitation] (what sets the string in motion)");
+    cfg.excitation = read_excitation(excitation, ctx->source);
+    cfg.losses = read_losses(losses);
+    cfg.audio = read_audio(audio);
+  } else if (excitation.present() || losses.present()) {
+    fail((excitation.present() ? excitation : losses).where(),
+         "[excitation] and [losses] are used by `liebeam synth`, or by `liebeam simulate` with an "
+         "[audio] table");
+  }
+  if (cfg.audio && simulate) {
+    integrator.forbid({"dt", "duration"},
+                      "is set by [audio] (dt = 1/(sample_rate · oversampling), duration = "
+                      "audio.duration)");
+    if (losses.present() && top.table("damping").present())
+      fail(losses.where(), "[losses] cannot be combined with [damping] (give one)");
+    cfg.integrator = read_integrator(integrator, &cfg.duration, false);
+    if (!integrator.has("scheme")) cfg.integrator.scheme = Scheme::kEnergyMomentum;
+    cfg.integrator.dt = cfg.audio->time_step();
+    cfg.duration = cfg.audio->duration;
+  } else {
+    if (!integrator.present() && simulate)
+      fail(ctx->source, std::string("missing table [integrator] (needs at least duration)") +
+                            (root.contains("static") ? "; a config with [static] runs with "
+                                                       "`liebeam static`"
+                                                     : ""));
+    cfg.integrator = read_integrator(integrator, &cfg.duration, simulate);
+  }
   cfg.output = read_output(top.table("output"));
   cfg.statics = read_static(top.table("static"));
 

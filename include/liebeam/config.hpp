@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "liebeam/audio.hpp"
 #include "liebeam/beam_model.hpp"
 #include "liebeam/integrator.hpp"
 #include "liebeam/statics.hpp"
@@ -44,12 +45,22 @@ struct SimulationConfig {
   /// Present for a [string] config (then model.start = end = pinned and
   /// initial.poses the equilibrium).
   std::optional<StringSetup> string;
+  /// Sound (a [string] config read for ConfigUse::kSynth, or for kSimulate
+  /// with an [audio] table; README "Sound"): then excitation and audio are
+  /// set (audio with its defaults if [audio] is absent), and for simulate
+  /// integrator.dt = audio.time_step(), duration = audio.duration, the
+  /// scheme energy-momentum unless integrator.scheme says otherwise.
+  std::optional<Excitation> excitation;
+  Losses losses;  ///< [losses]; model kNone when absent
+  std::optional<AudioOptions> audio;
 };
 
 /// What a config is read for. kSimulate (`liebeam simulate`) requires
-/// [integrator] with its duration; kStatic (`liebeam static`) does not (an
-/// [integrator] table, if present, is still checked).
-enum class ConfigUse { kSimulate, kStatic };
+/// [integrator] with its duration (unless [audio] sets them); kStatic
+/// (`liebeam static`) and kSynth (`liebeam synth`: modal synthesis, needs
+/// [string] and [excitation]) do not (an [integrator] table, if present, is
+/// still checked).
+enum class ConfigUse { kSimulate, kStatic, kSynth };
 
 /// Bad configuration: unknown key, wrong type, impossible value. what() is
 /// one line naming the key, and the file and line where known:
