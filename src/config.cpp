@@ -1816,6 +1816,52 @@ dt = 2.2675736961451248e-5    # 1/44100 s
 duration = 0.05
 )toml";
 
+constexpr const char* kPianoC4 = R"toml(# liebeam example: piano-c4 (the built-in default of `liebeam simulate`; also `liebeam synth`)
+#
+# The C4 string of REFERENCES.md ("Strings"; Chaigne & Askenfelt 1994 via
+# later reproductions): steel, L = 0.62 m, 670 N, f1 = 262.24 Hz (linearised
+# Reissner), struck at 0.12 L by a felt hammer of 2.97 g, F = K delta^2.5.
+#   liebeam simulate                      # nonlinear string (energy-momentum), 1 s -> out/sound.wav
+#   liebeam synth                         # modal synthesis of the same string
+#   liebeam example piano-c4 > c4.toml && liebeam simulate c4.toml --set audio.duration=0.2
+
+[string]
+length = 0.62                 # [m] between the pins (stretched)
+elements = 50                 # nonlinear run: cost ~ elements; modal synthesis: try 200
+diameter = 0.0010139588492895472   # [m]: mu = 6.3387e-3 kg/m at density 7850
+density = 7882.56746257119      # [kg/m^3], 7850 (1 + alpha): see `liebeam example steel-string`
+young = 2.0e11
+poisson = 0.3
+shear_coefficient = 0.8864    # Timoshenko's for a circle
+tension = 670.0               # [N]
+
+[excitation]
+type = "strike"               # "pluck" | "strike" | "force-file"
+position = 0.12               # fraction of the length from the start pin
+hammer_mass = 2.97e-3         # [kg]
+hammer_velocity = 2.0         # [m/s] toward the string (mezzo-forte)
+felt_stiffness = 4.5e9        # K in F = K delta^p [N/m^p]
+felt_exponent = 2.5           # p
+
+[losses]
+model = "t60"                 # amplitude -60 dB: T60 = 3 ln 10 / sigma, sigma = b1 + b2 k^2
+t60_frequencies = [262.0, 2000.0]   # [Hz]
+t60 = [6.0, 1.5]              # [s]
+
+[audio]
+sample_rate = 44100
+oversampling = 1              # internal steps per sample (dt = 1/44100 s here)
+duration = 1.0                # [s]
+pickups = [0.8]               # fractions of the length (one WAV channel each)
+quantity = "velocity"         # "displacement" | "velocity" | "bridge-force"
+file = "sound.wav"            # in the output folder
+format = "float"              # "float" | "pcm24"; peak normalised to -1 dBFS
+
+[integrator]
+scheme = "energy-momentum"    # stable at audio rates (the implicit scheme is not, README)
+map = "cayley"
+)toml";
+
 constexpr Example kExamples[] = {
     {"flying-beam", kFlyingBeam},
     {"pinned-pendulum", kPinnedPendulum},
@@ -1827,6 +1873,7 @@ constexpr Example kExamples[] = {
     {"right-angle", kRightAngle},
     {"steel-wire", kSteelWire},
     {"steel-string", kSteelString},
+    {"piano-c4", kPianoC4},
 };
 
 }  // namespace
