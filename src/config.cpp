@@ -1273,11 +1273,6 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
   }
   const View integrator = top.table("integrator");
   const bool simulate = ctx->use == ConfigUse::kSimulate;
-  if (!integrator.present() && simulate)
-    fail(ctx->source, std::string("missing table [integrator] (needs at least duration)") +
-                          (root.contains("static") ? "; a config with [static] runs with "
-                                                     "`liebeam static`"
-                                                   : ""));
   // Sound: [excitation], [losses], [audio] need a [string]. With [audio],
   // simulate steps at 1/(sample_rate · oversampling) for audio.duration.
   const View excitation = top.table("excitation"), losses = top.table("losses"),
@@ -1862,6 +1857,91 @@ scheme = "energy-momentum"    # stable at audio rates (the implicit scheme is no
 map = "cayley"
 )toml";
 
+constexpr const char* kGuitarString = R"toml(# liebeam example: guitar-string (`liebeam synth` or `liebeam simulate`)
+#
+# A plain steel high-E guitar string (0.010 in = 0.254 mm, scale 0.65 m,
+# 73 N: f1 ~ 330 Hz, E4) plucked by a finger at 1/5 of the length from the
+# start pin (released from its static shape, 2 mm at the point), heard as the
+# transverse force on the bridge pin (s = L).
+#   liebeam synth guitar.toml               # modal synthesis
+#   liebeam simulate guitar.toml            # nonlinear string (energy-momentum)
+
+[string]
+length = 0.65                 # [m] between the pins (stretched)
+elements = 60
+diameter = 2.54e-4            # [m], unstretched section
+density = 7850.0              # [kg/m^3]
+young = 2.0e11
+poisson = 0.3
+shear_coefficient = 0.8864
+tension = 73.0                # [N]
+
+[excitation]
+type = "pluck"
+pluck = "release"             # "release" (static shape, at rest) | "pulse" (force pulse)
+position = 0.2                # fraction of the length
+amplitude = 2.0e-3            # [m] displacement at the plucking point at release
+
+[losses]
+model = "t60"                 # amplitude -60 dB
+t60_frequencies = [330.0, 3000.0]   # [Hz]
+t60 = [4.0, 0.8]              # [s]
+
+[audio]
+sample_rate = 48000
+oversampling = 1
+duration = 1.0
+pickups = [0.9]               # not used by bridge-force (one channel: the pin at s = L)
+quantity = "bridge-force"     # [N]
+file = "guitar.wav"
+format = "pcm24"              # normalised to -1 dBFS (the scale is in the json)
+
+[integrator]
+scheme = "energy-momentum"
+)toml";
+
+constexpr const char* kPitchGlide = R"toml(# liebeam example: pitch-glide (`liebeam simulate`: the nonlinear string)
+#
+# A slack steel string (0.254 mm, 0.65 m, 20 N: f1 ~ 172 Hz, EA/T ~ 507)
+# released from a 5 mm pluck at 0.3 L. The Kirchhoff-Carrier tension
+# modulation raises the pitch by about (3/32)(EA/T)(pi A/L)^2 (1 - 2T/(3EA)),
+# a few per cent at A = 5 mm, and the pitch falls back as the vibration
+# decays (README "Sound"; compare `liebeam synth`, which is linear: no glide).
+#   liebeam simulate pitch-glide.toml && tools/plot.py spectrogram out
+
+[string]
+length = 0.65
+elements = 40
+diameter = 2.54e-4
+density = 7850.0
+young = 2.0e11
+poisson = 0.3
+shear_coefficient = 0.8864
+tension = 20.0                # [N]
+
+[excitation]
+type = "pluck"
+pluck = "release"
+position = 0.3
+amplitude = 5.0e-3            # [m]
+
+[losses]
+model = "decay"               # sigma = b1 + b2 k^2 [1/s]
+b1 = 1.5                      # T60 of the fundamental ~ 3 ln10 / 1.5 = 4.6 s
+b2 = 2.0e-5                   # [m^2/s]
+
+[audio]
+sample_rate = 44100
+oversampling = 1
+duration = 1.0
+pickups = [0.3]
+quantity = "displacement"     # [m]
+file = "glide.wav"
+
+[integrator]
+scheme = "energy-momentum"
+)toml";
+
 constexpr Example kExamples[] = {
     {"flying-beam", kFlyingBeam},
     {"pinned-pendulum", kPinnedPendulum},
@@ -1874,6 +1954,8 @@ constexpr Example kExamples[] = {
     {"steel-wire", kSteelWire},
     {"steel-string", kSteelString},
     {"piano-c4", kPianoC4},
+    {"guitar-string", kGuitarString},
+    {"pitch-glide", kPitchGlide},
 };
 
 }  // namespace

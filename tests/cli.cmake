@@ -139,8 +139,10 @@ run 0 "$L" simulate "$D/flying.toml" --quiet --set integrator.duration=0.02 --ou
 summary "$D/flying/summary.json" ok
 for name in $("$L" example --list); do
   "$L" example "$name" > "$D/$name.toml" || fail "example $name"
-  # Every example runs (the static ones too, given a duration).
-  "$L" simulate "$D/$name.toml" --quiet --set integrator.duration=0.02 --out "$D/$name" 2>"$D/stderr"
+  # Every example runs (the static ones too, given a duration; the sound
+  # ones, whose [audio] sets the duration, for 2 ms of sound).
+  if grep -q '^\[audio\]' "$D/$name.toml"; then short=audio.duration=0.002; else short=integrator.duration=0.02; fi
+  "$L" simulate "$D/$name.toml" --quiet --set "$short" --out "$D/$name" 2>"$D/stderr"
   rc=$?
   [ "$rc" -eq 0 ] || { cat "$D/stderr" >&2; fail "example $name: exit code $rc"; }
   summary "$D/$name/summary.json" ok

@@ -110,9 +110,11 @@ TEST(ConfigExamples, EveryExampleParsesValidatesAndIsBelowTheStableStep) {
       // The coupled schemes have no CFL limit to check; the integrator builds.
       EXPECT_NO_THROW(make_integrator(c.model, c.initial, c.integrator));
     }
-    // Runs in about a second or less: bounded node-steps.
+    // Runs in about a second or less: bounded node-steps. The sound examples
+    // make one second of audio at 44.1/48 kHz (README "Sound": their run
+    // times), a few million node-steps.
     const double node_steps = c.duration / c.integrator.dt * c.model.nodes();
-    EXPECT_LT(node_steps, 1e6);
+    EXPECT_LT(node_steps, c.audio ? 3.5e6 : 1e6);
   }
 }
 
