@@ -194,6 +194,7 @@ void AudioOptions::validate() const {
   check_transverse(direction, "audio.direction");
   if (file.empty()) invalid("audio.file must be a non-empty file name");
   if (!normalize && !(gain > 0 && std::isfinite(gain))) invalid("audio.gain must be > 0");
+  if (modes < 0) invalid("audio.modes = " + std::to_string(modes) + " must be ≥ 0 (0: all below Nyquist)");
 }
 
 const char* to_string(Excitation::Type t) {

@@ -165,7 +165,7 @@ const Schema& schema() {
                           "air_viscosity", "viscoelastic_loss", "thermoelastic_loss"}));
     r.children.emplace_back(
         "audio", values({"sample_rate", "oversampling", "duration", "pickups", "quantity",
-                         "direction", "file", "format", "normalize", "gain"}));
+                         "direction", "file", "format", "normalize", "gain", "modes"}));
     return r;
   }();
   return root;
@@ -1225,6 +1225,7 @@ AudioOptions read_audio(const View& v) {
   } else {
     a.gain = v.opt_positive("gain").value_or(a.gain);
   }
+  a.modes = static_cast<int>(v.integer_in("modes", 0, 0, 1'000'000));
   library_check(v.where(), [&] { a.validate(); });
   return a;
 }

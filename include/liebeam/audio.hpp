@@ -132,6 +132,9 @@ struct AudioOptions {
   SampleFormat format = SampleFormat::kFloat;
   bool normalize = true;  ///< scale the peak to −1 dBFS; else samples = value × gain
   double gain = 1.0;      ///< used when !normalize (> 0)
+  /// Modal synthesis only (`liebeam synth`): at most this many modes, lowest
+  /// first, of those below sample_rate/2; 0 = all of them (≥ 0).
+  int modes = 0;
 
   /// Output samples and internal steps: round(duration · sample_rate), × oversampling.
   long samples() const;

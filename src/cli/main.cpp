@@ -5,6 +5,7 @@
 ///   liebeam simulate [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam static [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam modes [CONFIG.toml] [--count K] [--set key=value]... [--out DIR] [--json] [--quiet]
+///   liebeam synth [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam example [NAME] [--list]
 ///   liebeam --version
 /// </pre>
@@ -14,7 +15,7 @@
 /// 3 solver failure (a step did not converge: the files written so far stay
 /// valid and summary.json says "failed"; `static`: no equilibrium found,
 /// static.json is written with "converged": false; `modes`: no equilibrium, or an
-/// unstable one). Errors are one line on stderr,
+/// unstable one; `synth`: a non-finite sample). Errors are one line on stderr,
 /// starting "liebeam: error: ".
 
 #include <unistd.h>
@@ -27,6 +28,7 @@
 #include <iostream>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -40,6 +42,7 @@
 #include "liebeam/observer.hpp"
 #include "liebeam/static_writer.hpp"
 #include "liebeam/statics.hpp"
+#include "liebeam/synthesis.hpp"
 #include "liebeam/version.hpp"
 #include "liebeam/writers.hpp"
 
@@ -383,6 +386,109 @@ int modes(const SimulateArgs& args, int count) {
   return kExitOk;
 }
 
+/// The built-in default of `liebeam synth` with no config.
+constexpr const char* kDefaultSynthExample = "piano-c4";
+
+/// liebeam synth: modal synthesis (synthesis.hpp) of the [string] config's
+/// linearised string with its [excitation], [losses] and [audio]; writes
+/// DIR/<audio.file> and DIR/synth.json. [integrator] is only validated
+/// (its map is the discrete strain of the modes).
+int synth(const SimulateArgs& args) {
+  namespace fs = std::filesystem;
+  liebeam::SimulationConfig cfg;
+  std::string source;
+  if (const int rc = read_config(args, kDefaultSynthExample, liebeam::ConfigUse::kSynth, &cfg, &source))
+    return rc;
+  const liebeam::AudioOptions& audio = *cfg.audio;
+  const liebeam::Excitation& excitation = *cfg.excitation;
+  liebeam::ModalBasis basis;
+  std::unique_ptr<liebeam::ModalSynthesizer> synthesizer;
+  try {
+    basis = liebeam::modal_basis(cfg);
+    synthesizer = std::make_unique<liebeam::ModalSynthesizer>(basis, excitation, audio);
+  } catch (const std::invalid_argument& e) {
+    return error(source + ": " + e.what(), kExitBadInput);
+  } catch (const std::runtime_error& e) {  // force file, unstable equilibrium
+    return error(source + ": " + e.what(), kExitBadInput);
+  }
+  const fs::path dir(cfg.output.dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    return error("cannot create output directory '" + cfg.output.dir + "'" +
+                     (ec ? ": " + ec.message() : std::string()),
+                 kExitBadInput);
+
+  const liebeam::SynthesisResult r = synthesizer->run();
+  for (const auto& c : r.channels)
+    for (double x : c)
+      if (!std::isfinite(x)) return error("synthesis produced a non-finite sample", kExitSolverFailure);
+  double scale = 1;
+  try {
+    scale = liebeam::wav_scale(r.channels, audio);
+  } catch (const std::runtime_error& e) {  // a 24-bit file that would clip
+    return error(source + ": " + e.what(), kExitBadInput);
+  }
+  const double peak = liebeam::peak_of(r.channels);
+  const int m = basis.size();
+  std::ostringstream j;
+  j << "{\n  \"sample_rate\": " << audio.sample_rate << ",\n  \"oversampling\": " << audio.oversampling
+    << ",\n  \"duration\": " << json_number(audio.duration) << ",\n  \"samples\": " << audio.samples()
+    << ",\n  \"channels\": " << r.channels.size() << ",\n  \"quantity\": \""
+    << liebeam::to_string(audio.quantity) << "\",\n  \"unit\": \""
+    << (audio.quantity == liebeam::AudioOptions::Quantity::kDisplacement ? "m"
+        : audio.quantity == liebeam::AudioOptions::Quantity::kVelocity   ? "m/s"
+                                                                         : "N")
+    << "\",\n  \"pickups\": [";
+  for (std::size_t i = 0; i < audio.pickups.size(); ++i) j << (i ? ", " : "") << json_number(audio.pickups[i]);
+  j << "],\n  \"file\": \"" << audio.file << "\",\n  \"format\": \"" << liebeam::to_string(audio.format)
+    << "\",\n  \"peak\": " << json_number(peak) << ",\n  \"scale\": " << json_number(scale)
+    << ",\n  \"normalize\": " << (audio.normalize ? "true" : "false")
+    << ",\n  \"excitation\": \"" << liebeam::to_string(excitation.type) << "\",\n  \"losses\": \""
+    << liebeam::to_string(cfg.losses.model) << "\",\n  \"modes\": {\"count\": " << m
+    << ", \"available\": " << basis.available << ", \"lowest_hz\": "
+    << json_number(basis.omega.front() / (2 * std::numbers::pi)) << ", \"highest_hz\": "
+    << json_number(basis.omega.back() / (2 * std::numbers::pi)) << ", \"elements\": " << cfg.model.elements()
+    << ", \"map\": \"" << liebeam::to_string(cfg.integrator.map) << "\"},\n  \"internal_steps\": "
+    << r.internal_steps << ",\n  \"setup_seconds\": " << json_number(basis.setup_seconds)
+    << ",\n  \"wall_seconds\": " << json_number(r.wall_seconds) << ",\n  \"real_time_factor\": "
+    << json_number(r.real_time_factor) << ",\n  \"contact\": ";
+  if (excitation.type == liebeam::Excitation::Type::kStrike)
+    j << "{\"ended\": " << (r.contact.ended ? "true" : "false")
+      << ", \"duration\": " << json_number(r.contact.duration)
+      << ", \"max_force\": " << json_number(r.contact.max_force)
+      << ", \"max_compression\": " << json_number(r.contact.max_compression)
+      << ", \"impulse\": " << json_number(r.contact.impulse)
+      << ", \"release_velocity\": " << json_number(r.contact.release_velocity)
+      << ", \"contacts\": " << r.contact.contacts << "}\n}\n";
+  else
+    j << "null\n}\n";
+  try {
+    liebeam::write_wav((dir / audio.file).string(), r.channels, audio.sample_rate, audio.format, scale);
+    liebeam::write_text_file((dir / "synth.json").string(), j.str());
+  } catch (const std::runtime_error& e) {
+    return error(e.what(), kExitInternal);
+  }
+  if (args.json) {
+    std::cout << j.str();
+    std::cout.flush();
+  }
+  if (!args.quiet) {
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "liebeam: %d modes (%.6g to %.6g Hz, %d below Nyquist), %s, %ld samples "
+                  "x %zu channel(s) at %d Hz (x%d internal) in %.3g s (%.3g x real time, setup "
+                  "%.3g s); peak %.6g %s; output in %s",
+                  m, basis.omega.front() / (2 * std::numbers::pi), basis.omega.back() / (2 * std::numbers::pi),
+                  basis.available, liebeam::to_string(excitation.type), audio.samples(),
+                  r.channels.size(), audio.sample_rate, audio.oversampling, r.wall_seconds,
+                  r.real_time_factor, basis.setup_seconds, peak, liebeam::to_string(audio.quantity),
+                  (dir / audio.file).string().c_str());
+    std::cerr << buf << std::endl;
+  }
+  return kExitOk;
+}
+
 int example(const std::string& name, bool list) {
   if (list || name.empty()) {
     for (const std::string& n : liebeam::example_names()) std::cout << n << "\n";
@@ -402,7 +508,7 @@ int run_cli(int argc, char** argv) {
   app.footer(
       "Exit codes: 0 success, 2 bad input (config, option, time step), 3 solver failure\n"
       "(simulate: a step did not converge; static: no equilibrium found;\n"
-      "modes: no equilibrium or an unstable one),\n"
+      "modes: no equilibrium or an unstable one; synth: a non-finite sample),\n"
       "1 I/O or internal error. Built-in configs: liebeam example --list");
 
   SimulateArgs sim_args;
@@ -453,6 +559,20 @@ int run_cli(int argc, char** argv) {
       ->type_name("DIR");
   mod->add_flag("--json", modes_args.json, "Print modes.json to stdout");
   mod->add_flag("--quiet,-q", modes_args.quiet, "No table and no end report on stderr");
+  SimulateArgs synth_args;
+  CLI::App* syn = app.add_subcommand(
+      "synth", "Modal synthesis of a [string] config's excitation to a WAV file (no CONFIG: the "
+               "built-in " + std::string(kDefaultSynthExample) + " example)");
+  syn->add_option("config", synth_args.config, "TOML config file");
+  syn->add_option("--set", synth_args.sets,
+                  "Override a config key: key.path=value (a TOML value; bare words are "
+                  "strings). Repeatable.")
+      ->allow_extra_args(false)
+      ->type_name("KEY=VALUE");
+  syn->add_option("--out", synth_args.out, "Output directory (overrides output.dir)")
+      ->type_name("DIR");
+  syn->add_flag("--json", synth_args.json, "Print synth.json to stdout");
+  syn->add_flag("--quiet,-q", synth_args.quiet, "No end report on stderr");
   std::string example_name;
   bool list = false;
   CLI::App* ex = app.add_subcommand("example", "Print a built-in config (runnable as printed)");
@@ -468,8 +588,9 @@ int run_cli(int argc, char** argv) {
   if (sim->parsed()) return simulate(sim_args);
   if (stat->parsed()) return static_equilibrium(static_args);
   if (mod->parsed()) return modes(modes_args, modes_count);
+  if (syn->parsed()) return synth(synth_args);
   if (ex->parsed()) return example(example_name, list);
-  return error("a command is required: simulate, static, modes or example (run 'liebeam --help')",
+  return error("a command is required: simulate, static, modes, synth or example (run 'liebeam --help')",
                kExitBadInput);
 }
 

@@ -1,0 +1,211 @@
+#pragma once
+/// @file synthesis.hpp
+/// Modal synthesis of the prestressed string [issue 4 §3; DESIGN.md §4]: the
+/// exact-in-time solution of the linearised discrete string (modes.hpp),
+/// mode by mode, driven by an Excitation and recorded at pickups.
+///
+/// Model. With M-normalised modes φ_n (φ_nᵀ M φ_m = δ_nm) the displacement
+/// is u(t) = Σ_n q_n(t) φ_n and each modal coordinate obeys
+/// <pre>
+///   q̈_n + 2σ_n q̇_n + ω_n² q_n = e_n F(t),   e_n = d · φ_n(x0)        (1)
+/// </pre>
+/// F(t) the force [N] along the excitation direction d at x0 = position · L,
+/// φ_n(x0) the nodal translations of the mode linearly interpolated at x0
+/// (the point force is shared by the two neighbouring nodes with the same
+/// weights: virtual work is consistent). σ_n = decay_rate(losses, …, ω_n,
+/// k_n) with k_n = nπ/L, L the physical (stretched) length: the losses are
+/// functions of the wave in the stretched string, where T and μ are given.
+///
+/// Modes used. The transverse (and, if below the cut, shear) modes of the
+/// plane(s) in which d has a component — plane E₂ for d = E₂, both for a
+/// general d ⟂ E₁. Axial and torsional modes are not excited: at the
+/// straight prestressed equilibrium (R = I) they are exactly uncoupled from
+/// a transverse force. Only modes with f_n < sample_rate / 2 are kept, and
+/// at most `audio.modes` of them (lowest first) when > 0: the output is then
+/// a sum of partials below the output Nyquist frequency, and the internal
+/// signal is decimated by taking every `oversampling`-th sample (no filter
+/// is needed: after the excitation has ended each q_n is a damped sinusoid
+/// below Nyquist; the internal steps serve the excitation — the contact and
+/// the sampling of F(t) — not the bandwidth).
+///
+/// Exact update over one internal step h = 1/(rate · oversampling), with F
+/// linear over the step (first-order hold: F_j at t_j, F_{j+1} at t_{j+1}):
+/// <pre>
+///   x_{j+1} = Φ(h) x_j + Γ₀ F_j e_n + Γ₁ F_{j+1} e_n,    x = (q, q̇)      (2)
+///   Φ(h) = e^{−σh} [ c + σ s/ω_d     s/ω_d        ]   c = cos ω_d h, s = sin ω_d h,
+///                  [ −ω² s/ω_d       c − σ s/ω_d  ]   ω_d = √(ω² − σ²)
+///   A₀ = ∫₀ʰ Φ(τ) b dτ = ( (1 − Φ₁₁)/ω², Φ₁₂ ),  b = (0, 1)
+///   A₁ = (1/h) ∫₀ʰ τ Φ(τ) b dτ,   Γ₀ = A₁,  Γ₁ = A₀ − A₁
+/// </pre>
+/// exact for any piecewise-linear F (σ < ω required: strings are far
+/// underdamped). (A₁)₁ = Φ₁₂ − (A₀)₀/h; (A₁)₀ = (1/h)∫ τ g(τ) dτ, g = Φ₁₂(τ),
+/// by Gauss–Legendre (10 points on panels with ω·width ≤ 1: round-off
+/// accurate; its closed form cancels catastrophically for ωh ≪ 1).
+///
+/// Excitations:
+/// - pluck "release": u(0) = the static deflection under a point force at
+///   x0, scaled so that d·u(x0) = amplitude: q_n(0) = P e_n/ω_n² with
+///   P = amplitude / Σ e_m²/ω_m² summed over all modes of the plane(s)
+///   (K⁻¹ = Σ φφᵀ/ω²: the full static solution, before the truncation);
+///   q̇_n(0) = 0.
+/// - pluck "pulse": F(t) = pulse_force · ½(1 − cos 2πt/T_p), t < T_p,
+///   sampled at the internal steps (linear in between: O(h²)).
+/// - force-file: F(t) of read_force_file() at the internal steps.
+/// - strike: a hammer of mass M_H at y_H (along d) starts in contact
+///   (δ = 0) at t = 0 with velocity v0 toward the string; felt force
+///   F = K δ₊^p, δ = y_H − d·u(x0). Per internal step, with F linear over
+///   the step, the hammer is integrated exactly too,
+///   <pre>
+///     y_{j+1} = y_j + h v_j − h²(F_j/3 + F_{j+1}/6)/M_H,   v_{j+1} = v_j − h(F_j + F_{j+1})/(2M_H)
+///   </pre>
+///   so the only unknown is F_{j+1}: δ_{j+1} = δ* − D F_{j+1} (δ* the
+///   compression with F_{j+1} = 0, D = Σ e_n² (Γ₁)₀ + h²/(6M_H) > 0), and
+///   F_{j+1} = K [δ* − D F_{j+1}]₊^p is solved for u = δ_{j+1} by Newton on
+///   K D u^p + u − δ* = 0 from u = δ* (increasing and convex: monotone
+///   convergence). This is the trapezoidal-in-force (first-order-hold)
+///   coupled scheme: the hammer and every mode are exact for the
+///   interpolated force, which is O(h²) from the true one; hammer + string
+///   energy is conserved to O(h²) (tested) for a lossless string.
+///
+/// Outputs (every oversampling-th internal step, channel p at x_p = pickup·L):
+/// <pre>
+///   displacement  Σ q_n d_o·φ_n(x_p)     velocity  Σ q̇_n d_o·φ_n(x_p)
+///   bridge force  Σ q_n b_n,   b_n = −d_oᵀ ∂²V/∂r_N ∂ε · φ_n            (3)
+/// </pre>
+/// d_o = audio.direction; (3) is the linearised transverse force the string
+/// exerts on the end pin (s = L), −∂V/∂r_N, from the last element's discrete
+/// stress: the mixed second derivative of the element energy in the pin's
+/// spatial translation r_N and the perturbations ε of its two nodes (nested
+/// automatic differentiation, as in modes.cpp). Its continuum limit is
+/// −T w′(L) (+ EI w‴(L)).
+
+#include <string>
+#include <vector>
+
+#include "liebeam/audio.hpp"
+#include "liebeam/beam_model.hpp"
+#include "liebeam/config.hpp"
+#include "liebeam/retraction.hpp"
+
+namespace liebeam {
+
+/// The exact update (2) of one damped oscillator q̈ + 2σq̇ + ω²q = f(t) over a
+/// step h for f linear over the step: x(h) = phi x(0) + gamma0 f(0) + gamma1 f(h).
+struct OscillatorStep {
+  double phi[2][2] = {{1, 0}, {0, 1}};
+  double gamma0[2] = {0, 0};  ///< Γ₀ = A₁: weight of f at the start of the step
+  double gamma1[2] = {0, 0};  ///< Γ₁ = A₀ − A₁: weight of f at its end
+
+  /// Throws std::invalid_argument unless ω > 0, 0 ≤ σ < ω, h > 0 (all finite).
+  static OscillatorStep make(double omega, double sigma, double h);
+};
+
+/// The modes as the synthesis sees them (one entry per mode used).
+struct ModalBasis {
+  std::vector<double> omega;        ///< ω_n [rad/s], ascending
+  std::vector<double> sigma;        ///< σ_n [1/s]
+  std::vector<int> n;               ///< wavenumber index (Mode::n)
+  std::vector<int> plane;           ///< 2 or 3 (Mode::plane)
+  std::vector<double> excitation;   ///< e_n = d·φ_n(x0) [1/√kg]
+  /// pickup[p][n] = d_o·φ_n(x_p), the displacement weight of mode n at pickup p.
+  std::vector<std::vector<double>> pickup;
+  std::vector<double> bridge;       ///< b_n of (3) [N/(m √kg)… per unit q_n]
+  std::vector<double> initial;      ///< q_n(0) (pluck release; else 0)
+  double length = 0;                ///< L [m], physical
+  int available = 0;                ///< modes of the plane(s) below the output Nyquist frequency
+  int plane_modes = 0;              ///< all modes of the plane(s) (the release's static sum)
+  double setup_seconds = 0;         ///< compute_modes + projections
+
+  int size() const { return static_cast<int>(omega.size()); }
+  /// Checks sizes and values; throws std::invalid_argument naming the field.
+  void validate() const;
+};
+
+/// The basis of a [string] model: compute_modes() about the equilibrium of
+/// eq. 19 (string.poses), then selection, losses and projections as in the
+/// file comment. Throws std::invalid_argument for an invalid model,
+/// excitation, losses or audio options (naming the field), or no mode below
+/// Nyquist; std::runtime_error if the equilibrium is unstable.
+ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
+                       const Excitation& excitation, const Losses& losses,
+                       const AudioOptions& audio, RetractionKind map = RetractionKind::kCayley);
+
+/// A SimulationConfig read for ConfigUse::kSynth (string, excitation, audio set).
+ModalBasis modal_basis(const SimulationConfig& config);
+
+/// What happened at the hammer (strike only).
+struct ContactReport {
+  bool ended = false;           ///< the hammer left the string within the run
+  double duration = 0;          ///< first contact interval [s] (zero crossing of δ interpolated)
+  double max_force = 0;         ///< [N]
+  double max_compression = 0;   ///< max δ [m]
+  double impulse = 0;           ///< ∫F dt over the run [N s] (exact for the piecewise-linear F)
+  double release_velocity = 0;  ///< hammer velocity at the end of contact (or of the run) [m/s]
+  int contacts = 0;             ///< number of contact intervals (re-strikes counted)
+  int max_newton_iterations = 0;
+};
+
+struct SynthesisResult {
+  /// One channel per pickup, audio.samples() samples at the output rate, in
+  /// physical units (m, m/s or N).
+  std::vector<std::vector<double>> channels;
+  long internal_steps = 0;
+  double wall_seconds = 0;       ///< the per-sample loop only
+  double real_time_factor = 0;   ///< duration / wall_seconds (seconds of sound per second)
+  ContactReport contact;
+};
+
+/// Runs (1)–(3) for a basis, an excitation and the audio options.
+/// Construction precomputes the per-mode updates and loads a force file
+/// (std::runtime_error naming file and line); run() allocates its output,
+/// nothing inside the per-sample loop.
+class ModalSynthesizer {
+ public:
+  /// Throws std::invalid_argument naming the field (basis, excitation,
+  /// audio), e.g. a pickup count that does not match the basis.
+  ModalSynthesizer(ModalBasis basis, Excitation excitation, AudioOptions audio);
+
+  const ModalBasis& basis() const { return basis_; }
+  double time_step() const { return h_; }
+
+  /// The whole run (audio.samples() output samples).
+  SynthesisResult run();
+
+  /// Step-level access (tests, tools): back to t = 0, one internal step, and
+  /// the state after it.
+  void reset();
+  void step();
+  double time() const { return static_cast<double>(step_) * h_; }
+  const std::vector<double>& q() const { return q_; }
+  const std::vector<double>& qdot() const { return v_; }
+  double force() const { return force_; }            ///< F at time() [N]
+  double hammer_position() const { return y_; }      ///< y_H along d [m] (0 at t = 0)
+  double hammer_velocity() const { return vh_; }     ///< [m/s]
+  double compression() const;                        ///< δ = y_H − d·u(x0) (strike)
+  /// Σ ½(q̇² + ω²q²): the string's energy in the modes used (lossless: exact).
+  double string_energy() const;
+  /// ½ M_H v² + K δ₊^{p+1}/(p+1) (strike; 0 otherwise).
+  double hammer_energy() const;
+  const ContactReport& contact() const { return contact_; }
+  /// Output p (the audio quantity) at time().
+  double output(int p) const;
+
+ private:
+  double external_force(double t) const;  // pluck pulse / force file
+  ModalBasis basis_;
+  Excitation excitation_;
+  AudioOptions audio_;
+  double h_ = 0;
+  ForceSeries series_;
+  // Per-mode update coefficients (structure of arrays).
+  std::vector<double> a11_, a12_, a21_, a22_, g0q_, g0v_, g1q_, g1v_;
+  double compliance_ = 0;  // Σ e_n² (Γ₁)₀
+  std::vector<double> q_, v_;
+  long step_ = 0;
+  double force_ = 0, y_ = 0, vh_ = 0;
+  bool in_contact_ = false;
+  double contact_start_ = 0, last_delta_ = 0;
+  ContactReport contact_;
+};
+
+}  // namespace liebeam
