@@ -6,7 +6,9 @@ Reads one or more files written with --benchmark_out=FILE
 for each scheme (explicit, implicit, energy-momentum), the CPU time per
 node-step for each N and map and its ratio to the baseline measured in the same
 binary (default: one 6x6 LU solve), then the steel-wire time-to-solution table
-(wall time, ratio to the explicit scheme, accuracy).
+(wall time, ratio to the explicit scheme, accuracy), then the modal-synthesis
+real-time factors (bench/synth_bench: seconds of sound per CPU second, CPU time
+per mode-step and its ratio to the same count of 2x2 rotations).
 
     python3 bench/report.py build/bench/results/*.json
     python3 bench/report.py --format markdown --commit abc123 FILE.json
@@ -26,6 +28,8 @@ from collections import defaultdict
 STEP_RE = re.compile(
     r"^BM_(?P<family>Explicit|Implicit|EnergyMomentum)Step/(?P<map>[A-Za-z0-9_]+)/(?:N:)?(?P<n>\d+)$")
 WIRE_RE = re.compile(r"^BM_SteelWire/(?P<scheme>[A-Za-z0-9_]+)")
+SYNTH_RE = re.compile(
+    r"^BM_(?P<kind>ModalSynth|Baseline_Rotation2x2)/modes:(?P<modes>\d+)/os:(?P<os>\d+)$")
 FAMILY_TITLE = {
     "Explicit": "explicit scheme",
     "Implicit": "implicit variational scheme",
@@ -120,8 +124,18 @@ def main() -> int:
 
     tables: dict[str, dict[int, dict[str, dict]]] = defaultdict(lambda: defaultdict(dict))
     wire: dict[str, dict] = {}
+    synth: dict[tuple[int, int], dict[str, dict]] = defaultdict(dict)
     errors: list[str] = []
     for name, r in recs.items():
+        sm = SYNTH_RE.match(name)
+        if sm or name == "BM_ModalSynthPianoC4":
+            if "error" in r:
+                errors.append(f"{name}: {r['error']}")
+            elif sm:
+                synth[(int(sm["modes"]), int(sm["os"]))][sm["kind"]] = r
+            else:
+                synth[(0, 0)]["ModalSynth"] = r
+            continue
         w = WIRE_RE.match(name)
         if w:
             if "error" in r:
@@ -136,8 +150,9 @@ def main() -> int:
             errors.append(f"{name}: {r['error']}")
             continue
         tables[m["family"]][int(m["n"])][m["map"]] = r
-    if not tables and not wire:
-        print("report.py: no BM_*Step or BM_SteelWire results in the input", file=sys.stderr)
+    if not tables and not wire and not synth:
+        print("report.py: no BM_*Step, BM_SteelWire or BM_ModalSynth results in the input",
+              file=sys.stderr)
         for e in errors:
             print("  " + e, file=sys.stderr)
         return 1
@@ -169,6 +184,9 @@ def main() -> int:
     if wire:
         print()
         print_wire_table(wire, md)
+    if synth:
+        print()
+        print_synth_table(synth, md)
     for e in errors:
         print("ERROR " + e, file=sys.stderr)
     return 1 if errors else 0
@@ -199,6 +217,37 @@ def print_wire_table(wire: dict[str, dict], md: bool) -> None:
             print(f"{cells[0]:<16} {cells[1]:>10} {cells[2]:>9} {cells[3]:>10} {cells[4]:>10} {cells[5]:>9}")
     note = ("rel. error = max over 1/44100 s samples of the mid-wire transverse displacement error "
             "vs the explicit scheme at 1/4 of its stable dt, over the peak displacement")
+    print(("\n" + note) if md else note)
+
+
+def print_synth_table(synth: dict[tuple[int, int], dict[str, dict]], md: bool) -> None:
+    title = "modal synthesis at 44.1 kHz (strike, one velocity pickup): real-time factor"
+    print(f"**{title}**\n" if md else title)
+    hdr = ["modes", "oversampling", "x real time", "ns/mode-step", "2x2 rotation ns", "x rotation"]
+    if md:
+        print("| " + " | ".join(hdr) + " |")
+        print("|---|" + "|".join("---:" for _ in hdr[1:]) + "|")
+    else:
+        print(f"{'modes':>14} {'os':>3} {'x real time':>12} {'ns/mode-step':>13} {'rot. ns':>8} {'x rot.':>7}")
+    for key in sorted(synth, key=lambda k: (k == (0, 0), k)):
+        row = synth[key]
+        r = row.get("ModalSynth")
+        if r is None:
+            continue
+        b = row.get("Baseline_Rotation2x2")
+        ns = r.get("ns_per_mode_step", float("nan"))
+        bns = b.get("ns_per_mode_step") if b else None
+        label = "piano-c4 (37)" if key == (0, 0) else str(key[0])
+        os_ = "1" if key == (0, 0) else str(key[1])
+        cells = [label, os_, f"{r.get('rtf', float('nan')):.1f}", f"{ns:.2f}",
+                 f"{bns:.2f}" if bns else "-", f"{ns / bns:.2f}" if bns else "-"]
+        if md:
+            print("| " + " | ".join(cells) + " |")
+        else:
+            print(f"{cells[0]:>14} {cells[1]:>3} {cells[2]:>12} {cells[3]:>13} {cells[4]:>8} {cells[5]:>7}")
+    note = ("x real time = seconds of sound per CPU second (Google Benchmark rate counters use CPU "
+            "time); x rotation = CPU time per mode-step over that of a plain loop of the same count "
+            "of 2x2 rotations and output dot products (BM_Baseline_Rotation2x2, same run)")
     print(("\n" + note) if md else note)
 
 

@@ -361,6 +361,16 @@ void ModalSynthesizer::step() {
   double* v = v_.data();
   if (excitation_.type != Excitation::Type::kStrike) {
     const double F1 = external_force(t1);
+    if (F0 == 0 && F1 == 0) {  // free vibration
+      for (int i = 0; i < m; ++i) {
+        const double qi = q[i], vi = v[i];
+        q[i] = a11_[i] * qi + a12_[i] * vi;
+        v[i] = a21_[i] * qi + a22_[i] * vi;
+      }
+      force_ = 0;
+      ++step_;
+      return;
+    }
     for (int i = 0; i < m; ++i) {
       const double qi = q[i], vi = v[i];
       q[i] = a11_[i] * qi + a12_[i] * vi + g0q_[i] * F0 + g1q_[i] * F1;
@@ -373,11 +383,20 @@ void ModalSynthesizer::step() {
   // Strike: the update with F_{j+1} = 0, and w* = Σ e_n q_n* on the way.
   const double* e = basis_.excitation.data();
   double w_free = 0;
-  for (int i = 0; i < m; ++i) {
-    const double qi = q[i], vi = v[i];
-    q[i] = a11_[i] * qi + a12_[i] * vi + g0q_[i] * F0;
-    v[i] = a21_[i] * qi + a22_[i] * vi + g0v_[i] * F0;
-    w_free += e[i] * q[i];
+  if (F0 == 0) {  // free vibration (after the contact): the bare 2×2 update
+    for (int i = 0; i < m; ++i) {
+      const double qi = q[i], vi = v[i];
+      q[i] = a11_[i] * qi + a12_[i] * vi;
+      v[i] = a21_[i] * qi + a22_[i] * vi;
+      w_free += e[i] * q[i];
+    }
+  } else {
+    for (int i = 0; i < m; ++i) {
+      const double qi = q[i], vi = v[i];
+      q[i] = a11_[i] * qi + a12_[i] * vi + g0q_[i] * F0;
+      v[i] = a21_[i] * qi + a22_[i] * vi + g0v_[i] * F0;
+      w_free += e[i] * q[i];
+    }
   }
   const double M = excitation_.hammer_mass, K = excitation_.felt_stiffness,
                p = excitation_.felt_exponent;

@@ -1,0 +1,161 @@
+/// @file synth_bench.cpp
+/// Real-time factor of modal synthesis (synthesis.hpp) at 44.1 kHz [issue 4 §7]:
+/// a struck string with 100 and 400 modes, oversampling 1 and 4, one pickup
+/// (velocity). Counters: `rtf` = seconds of sound per second of CPU time,
+/// `ns_per_mode_step` = CPU time per mode and internal step. The baseline
+/// BM_Baseline_Rotation2x2 applies the same number of 2×2 rotations (one
+/// per mode and internal step, the arithmetic core of the exact update,
+/// structure of arrays) plus a dot product for the output, so that the
+/// modal figures can be quoted as ratios to it (bench/report.py).
+///
+/// The basis is explicit (no eigen-solve in the benchmark): a bass string,
+/// f1 = 27.5 Hz, L = 2 m, μ = 0.05 kg/m, f_n = n f1 √(1 + B n²) with B = 1e-5
+/// (400 modes up to 17.7 kHz, below Nyquist), M-normalised shapes
+/// φ_n = √(2/(μL)) sin(nπx/L), σ_n = 0.5 + 2e-4 k_n²; a 10 g hammer at 1/8.
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "liebeam/config.hpp"
+#include "liebeam/synthesis.hpp"
+
+namespace {
+
+using liebeam::AudioOptions;
+using liebeam::Excitation;
+using liebeam::ModalBasis;
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kDuration = 0.25;  // [s] of sound per iteration
+
+ModalBasis bass_string(int modes) {
+  const double f1 = 27.5, L = 2.0, mu = 0.05, B = 1e-5, x0 = L / 8, xp = 0.77 * L;
+  ModalBasis b;
+  b.length = L;
+  b.pickup.assign(1, {});
+  const double a = std::sqrt(2 / (mu * L));
+  for (int n = 1; n <= modes; ++n) {
+    const double k = n * kPi / L;
+    b.omega.push_back(2 * kPi * n * f1 * std::sqrt(1 + B * n * n));
+    b.sigma.push_back(0.5 + 2e-4 * k * k);
+    b.n.push_back(n);
+    b.plane.push_back(2);
+    b.excitation.push_back(a * std::sin(k * x0));
+    b.pickup[0].push_back(a * std::sin(k * xp));
+    b.bridge.push_back(0);
+    b.initial.push_back(0);
+  }
+  b.available = modes;
+  b.plane_modes = modes;
+  return b;
+}
+
+AudioOptions audio(int oversampling) {
+  AudioOptions a;
+  a.sample_rate = 44100;
+  a.oversampling = oversampling;
+  a.duration = kDuration;
+  a.pickups = {0.77};
+  a.quantity = AudioOptions::Quantity::kVelocity;
+  return a;
+}
+
+Excitation hammer() {
+  Excitation e;
+  e.type = Excitation::Type::kStrike;
+  e.position = 1.0 / 8;
+  e.hammer_mass = 10e-3;
+  e.hammer_velocity = 3.0;
+  e.felt_stiffness = 1e10;
+  e.felt_exponent = 2.5;
+  return e;
+}
+
+void set_counters(benchmark::State& state, long mode_steps) {
+  const double it = static_cast<double>(state.iterations());
+  state.counters["rtf"] = benchmark::Counter(kDuration * it, benchmark::Counter::kIsRate);
+  state.counters["ns_per_mode_step"] =
+      benchmark::Counter(static_cast<double>(mode_steps) * it * 1e-9,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.SetItemsProcessed(static_cast<int64_t>(static_cast<double>(mode_steps) * it));
+}
+
+/// Args: modes, oversampling.
+void BM_ModalSynth(benchmark::State& state) {
+  const int modes = static_cast<int>(state.range(0)), os = static_cast<int>(state.range(1));
+  liebeam::ModalSynthesizer synth(bass_string(modes), hammer(), audio(os));
+  long steps = 0;
+  for (auto _ : state) {
+    liebeam::SynthesisResult r = synth.run();
+    benchmark::DoNotOptimize(r.channels[0].data());
+    steps = r.internal_steps;
+  }
+  set_counters(state, steps * modes);
+}
+BENCHMARK(BM_ModalSynth)
+    ->ArgNames({"modes", "os"})
+    ->Args({100, 1})
+    ->Args({100, 4})
+    ->Args({400, 1})
+    ->Args({400, 4})
+    ->Unit(benchmark::kMillisecond);
+
+/// The same count of 2×2 rotations (x, y) ← (c x − s y, s x + c y), one per mode
+/// and internal step, and one output dot product per output sample.
+void BM_Baseline_Rotation2x2(benchmark::State& state) {
+  const int modes = static_cast<int>(state.range(0)), os = static_cast<int>(state.range(1));
+  const long samples = audio(os).samples();
+  std::vector<double> x(modes, 1e-3), y(modes, 0), c(modes), s(modes), w(modes, 0.1);
+  for (int i = 0; i < modes; ++i) {
+    c[i] = std::cos(0.01 * (i + 1));
+    s[i] = std::sin(0.01 * (i + 1));
+  }
+  std::vector<double> out(static_cast<size_t>(samples));
+  for (auto _ : state) {
+    for (long j = 0; j < samples; ++j) {
+      double acc = 0;
+      for (int i = 0; i < modes; ++i) acc += w[i] * y[i];
+      out[static_cast<size_t>(j)] = acc;
+      for (int k = 0; k < os; ++k)
+        for (int i = 0; i < modes; ++i) {
+          const double xi = x[i];
+          x[i] = c[i] * xi - s[i] * y[i];
+          y[i] = s[i] * xi + c[i] * y[i];
+        }
+    }
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  set_counters(state, (samples - 1) * os * modes);
+}
+BENCHMARK(BM_Baseline_Rotation2x2)
+    ->ArgNames({"modes", "os"})
+    ->Args({100, 1})
+    ->Args({100, 4})
+    ->Args({400, 1})
+    ->Args({400, 4})
+    ->Unit(benchmark::kMillisecond);
+
+/// `liebeam synth` with no config: the piano-c4 example (N = 50: 37 modes), 1 s.
+void BM_ModalSynthPianoC4(benchmark::State& state) {
+  liebeam::SimulationConfig cfg = liebeam::parse_config(
+      liebeam::example_config("piano-c4"), "<piano-c4>", {"audio.duration=0.25"},
+      liebeam::ConfigUse::kSynth);
+  liebeam::ModalSynthesizer synth(liebeam::modal_basis(cfg), *cfg.excitation, *cfg.audio);
+  long steps = 0;
+  for (auto _ : state) {
+    liebeam::SynthesisResult r = synth.run();
+    benchmark::DoNotOptimize(r.channels[0].data());
+    steps = r.internal_steps;
+  }
+  set_counters(state, steps * synth.basis().size());
+}
+BENCHMARK(BM_ModalSynthPianoC4)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
