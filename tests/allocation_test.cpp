@@ -9,7 +9,9 @@
 #include <cstdlib>
 #include <new>
 
+#include "liebeam/config.hpp"
 #include "liebeam/integrator.hpp"
+#include "liebeam/synthesis.hpp"
 #include "testing/beams.hpp"
 
 namespace {
@@ -76,6 +78,30 @@ TEST_P(NoAllocation, StepAndDiagnosticsDoNotTouchTheHeap) {
 INSTANTIATE_TEST_SUITE_P(BothMaps, NoAllocation,
                          ::testing::Values(RetractionKind::kCayley, RetractionKind::kExp),
                          [](const auto& info) { return std::string(to_string(info.param)); });
+
+// Modal synthesis: the per-sample loop (step + outputs) through the contact
+// of a strike and a raised-cosine pulse, no heap.
+TEST(NoAllocationSynthesis, StepAndOutputsDoNotTouchTheHeap) {
+  for (const char* excitation :
+       {"{type=\"strike\", position=0.12}",
+        "{type=\"pluck\", pluck=\"pulse\", position=0.3, pulse_duration=1e-3}"}) {
+    const SimulationConfig cfg = parse_config(
+        example_config("piano-c4"), "<piano-c4>",
+        {std::string("excitation=") + excitation, "audio.oversampling=2", "audio.quantity=\"bridge-force\""},
+        ConfigUse::kSynth);
+    ModalSynthesizer synth(modal_basis(cfg), *cfg.excitation, *cfg.audio);
+    synth.step();  // warm-up
+    const long before = g_allocations.load();
+    double sink = 0;
+    for (int k = 0; k < 400; ++k) {  // 4.5 ms: the whole contact / pulse
+      synth.step();
+      sink += synth.output(0) + synth.force();
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0) << excitation;
+    EXPECT_TRUE(std::isfinite(sink));
+    EXPECT_NE(sink, 0);
+  }
+}
 
 }  // namespace
 }  // namespace liebeam
