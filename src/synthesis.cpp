@@ -135,6 +135,13 @@ OscillatorStep OscillatorStep::make(double omega, double sigma, double h) {
   return st;
 }
 
+double ModalBasis::max_frequency_error() const {
+  double e = 0;
+  for (size_t i = 0; i < continuum_omega.size() && i < omega.size(); ++i)
+    e = std::max(e, std::abs(omega[i] / continuum_omega[i] - 1));
+  return e;
+}
+
 void ModalBasis::validate() const {
   const size_t m = omega.size();
   auto same = [&](size_t k, const char* name) {
@@ -151,6 +158,7 @@ void ModalBasis::validate() const {
   if (m == 0) invalid("modal basis: no modes");
   if (pickup.empty()) invalid("modal basis: no pickups");
   for (const auto& p : pickup) same(p.size(), "pickup");
+  if (!continuum_omega.empty()) same(continuum_omega.size(), "continuum_omega");
   for (size_t i = 0; i < m; ++i) {
     if (!(omega[i] > 0 && std::isfinite(omega[i])))
       invalid("modal basis: omega[" + std::to_string(i) + "] = " + num(omega[i]) + " violates > 0");
@@ -206,6 +214,7 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
   for (double p : audio.pickups) at_pickup.push_back(locate(model, p));
   const double nyquist = 0.5 * audio.sample_rate;
 
+  const StringClosedForms continuum{P, alpha, string.reference_length};
   ModalBasis b;
   b.length = string.length;
   b.pickup.assign(audio.pickups.size(), {});
@@ -232,6 +241,7 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
     phi << m.shape[model.elements() - 1], m.shape[model.elements()];
     b.bridge.push_back(-dout.dot(H * phi));
     b.initial.push_back(e / (m.omega * m.omega));  // scaled below
+    b.continuum_omega.push_back(2 * std::numbers::pi * continuum.frequency_hz(m.kind, m.n, m.plane));
   }
   if (b.omega.empty())
     invalid("synthesis: no mode of the excited plane below the Nyquist frequency " + num(nyquist) +
@@ -455,7 +465,9 @@ SynthesisResult ModalSynthesizer::run() {
   reset();
   SynthesisResult out;
   const long samples = audio_.samples();
-  const int channels = static_cast<int>(audio_.pickups.size());
+  const int channels = audio_.quantity == AudioOptions::Quantity::kBridgeForce
+                           ? 1
+                           : static_cast<int>(audio_.pickups.size());
   out.channels.assign(static_cast<size_t>(channels), std::vector<double>(static_cast<size_t>(samples)));
   const auto start = std::chrono::steady_clock::now();
   for (long i = 0; i < samples; ++i) {

@@ -19,10 +19,14 @@ endforeach()
 string(JSON samples GET "${json}" samples)
 string(JSON channels GET "${json}" channels)
 string(JSON npick LENGTH "${json}" pickups)
+string(JSON quantity GET "${json}" quantity)
+if(quantity STREQUAL "bridge-force")  # one channel whatever the pickups
+  set(npick 1)
+endif()
 if(NOT samples EQUAL SAMPLES OR NOT channels EQUAL CHANNELS OR NOT npick EQUAL CHANNELS)
   message(FATAL_ERROR "${FILE}: samples ${samples}, channels ${channels}, pickups ${npick}; expected ${SAMPLES}, ${CHANNELS}")
 endif()
-foreach(key count available lowest_hz highest_hz elements map)
+foreach(key count available lowest_hz highest_hz max_frequency_error elements map)
   string(JSON value ERROR_VARIABLE err GET "${json}" modes ${key})
   if(err)
     message(FATAL_ERROR "${FILE}: missing modes.${key}: ${err}")
@@ -81,6 +85,7 @@ wav_ok "$D/def/sound.wav"
 "$CMAKE" -DFILE="$D/def/synth.json" -DSAMPLES=44100 -DCHANNELS=1 -DSTRIKE=ON -P "$CS" || fail "synth.json check"
 grep -Eq '^liebeam: [0-9]+ modes \(262\.[0-9]+ to .* Hz, [0-9]+ below Nyquist\), strike, 44100 samples x 1 channel' "$D/stderr" \
   || fail "end report: $(cat "$D/stderr")"
+grep -q '^liebeam: note: with 50 elements the highest partials' "$D/stderr" || fail "no discretisation note: $(cat "$D/stderr")"
 # The example as printed; two pickups, pcm24, a pluck; --json equal to the file; --quiet silent.
 run 0 "$L" example piano-c4
 cp "$D/stdout" "$D/c4.toml"
@@ -94,6 +99,11 @@ wav_ok "$D/pluck/sound.wav"
 "$CMAKE" -DFILE="$D/pluck/synth.json" -DSAMPLES=4410 -DCHANNELS=2 -DSTRIKE=OFF -P "$CS" || fail "synth.json check (pluck)"
 grep -q '"count": 20,' "$D/pluck/synth.json" || fail "audio.modes = 20 not used: $(grep modes "$D/pluck/synth.json")"
 grep -q '"format": "pcm24"' "$D/pluck/synth.json" || fail "format not pcm24"
+# The bridge force: one channel whatever the pickups; a finer mesh has no discretisation note.
+run 0 "$L" synth "$D/c4.toml" --out "$D/bridge" --set audio.duration=0.05 --set string.elements=200 \
+  --set 'audio.pickups=[0.3, 0.7]' --set audio.quantity=bridge-force --set audio.modes=10
+"$CMAKE" -DFILE="$D/bridge/synth.json" -DSAMPLES=2205 -DCHANNELS=1 -DSTRIKE=ON -P "$CS" || fail "synth.json check (bridge)"
+grep -q 'note:' "$D/stderr" && fail "unexpected note: $(cat "$D/stderr")"
 # A force file relative to the config's folder.
 printf 'time,force\n0,0\n0.001,1\n0.002,0\n' > "$D/hit.csv"
 run 0 "$L" synth "$D/c4.toml" --quiet --out "$D/file" --set audio.duration=0.05 \

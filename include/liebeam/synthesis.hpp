@@ -67,7 +67,8 @@
 ///   interpolated force, which is O(h²) from the true one; hammer + string
 ///   energy is conserved to O(h²) (tested) for a lossless string.
 ///
-/// Outputs (every oversampling-th internal step, channel p at x_p = pickup·L):
+/// Outputs (every oversampling-th internal step, channel p at x_p = pickup·L;
+/// the bridge force is one channel whatever the pickups):
 /// <pre>
 ///   displacement  Σ q_n d_o·φ_n(x_p)     velocity  Σ q̇_n d_o·φ_n(x_p)
 ///   bridge force  Σ q_n b_n,   b_n = −d_oᵀ ∂²V/∂r_N ∂ε · φ_n            (3)
@@ -111,12 +112,18 @@ struct ModalBasis {
   std::vector<std::vector<double>> pickup;
   std::vector<double> bridge;       ///< b_n of (3) [N/(m √kg)… per unit q_n]
   std::vector<double> initial;      ///< q_n(0) (pluck release; else 0)
+  /// The continuum ω of the same n and plane (StringClosedForms, eq. 21;
+  /// empty for an explicit basis): the discretisation error of each partial
+  /// is omega/continuum_omega − 1, ≈ (nπ/N)²/12 for the lumped string.
+  std::vector<double> continuum_omega;
   double length = 0;                ///< L [m], physical
   int available = 0;                ///< modes of the plane(s) below the output Nyquist frequency
   int plane_modes = 0;              ///< all modes of the plane(s) (the release's static sum)
   double setup_seconds = 0;         ///< compute_modes + projections
 
   int size() const { return static_cast<int>(omega.size()); }
+  /// max |ω/ω_continuum − 1| over the modes used (0 without continuum_omega).
+  double max_frequency_error() const;
   /// Checks sizes and values; throws std::invalid_argument naming the field.
   void validate() const;
 };
@@ -146,8 +153,8 @@ struct ContactReport {
 };
 
 struct SynthesisResult {
-  /// One channel per pickup, audio.samples() samples at the output rate, in
-  /// physical units (m, m/s or N).
+  /// One channel per pickup (one for the bridge force), audio.samples()
+  /// samples at the output rate, in physical units (m, m/s or N).
   std::vector<std::vector<double>> channels;
   long internal_steps = 0;
   double wall_seconds = 0;       ///< the per-sample loop only

@@ -448,7 +448,9 @@ int synth(const SimulateArgs& args) {
     << liebeam::to_string(cfg.losses.model) << "\",\n  \"modes\": {\"count\": " << m
     << ", \"available\": " << basis.available << ", \"lowest_hz\": "
     << json_number(basis.omega.front() / (2 * std::numbers::pi)) << ", \"highest_hz\": "
-    << json_number(basis.omega.back() / (2 * std::numbers::pi)) << ", \"elements\": " << cfg.model.elements()
+    << json_number(basis.omega.back() / (2 * std::numbers::pi))
+    << ", \"max_frequency_error\": " << json_number(basis.max_frequency_error())
+    << ", \"elements\": " << cfg.model.elements()
     << ", \"map\": \"" << liebeam::to_string(cfg.integrator.map) << "\"},\n  \"internal_steps\": "
     << r.internal_steps << ",\n  \"setup_seconds\": " << json_number(basis.setup_seconds)
     << ",\n  \"wall_seconds\": " << json_number(r.wall_seconds) << ",\n  \"real_time_factor\": "
@@ -485,6 +487,15 @@ int synth(const SimulateArgs& args) {
                   r.real_time_factor, basis.setup_seconds, peak, liebeam::to_string(audio.quantity),
                   (dir / audio.file).string().c_str());
     std::cerr << buf << std::endl;
+    if (basis.max_frequency_error() > 1e-2) {
+      int within = 0;  // modes within 1 % of the continuum, lowest first
+      while (within < m && std::abs(basis.omega[within] / basis.continuum_omega[within] - 1) <= 1e-2) ++within;
+      std::fprintf(stderr,
+                   "liebeam: note: with %d elements the highest partials are off their continuum "
+                   "frequency by up to %.1f %% (the lowest %d within 1 %%); more string.elements "
+                   "refine them\n",
+                   cfg.model.elements(), 100 * basis.max_frequency_error(), within);
+    }
   }
   return kExitOk;
 }
