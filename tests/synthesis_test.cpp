@@ -206,6 +206,52 @@ TEST(Synthesis, BridgeForceOfEachModeIsTheTensionTimesTheEndSlope) {
   }
 }
 
+TEST(Synthesis, ExcitationAndPickupDirectionsSelectThePlanes) {
+  // A round section: the planes E₂ and E₃ are degenerate. Plucked along a
+  // direction d and heard along d, the sound does not depend on d; heard
+  // across it, it is silent; a diagonal d excites both planes (one mode per
+  // plane and n), heard along E₂ at cos 45° of the amplitude.
+  auto run = [](const std::string& d_exc, const std::string& d_out, int* modes) {
+    StringSpec spec;
+    spec.excitation = "type = \"pluck\"\nposition = 0.3\namplitude = 1e-3\ndirection = " + d_exc;
+    spec.audio = "duration = 0.01\nmodes = 30\nquantity = \"displacement\"\ndirection = " + d_out;
+    const SimulationConfig cfg = config_of(spec);
+    ModalSynthesizer synth(modal_basis(cfg), *cfg.excitation, *cfg.audio);
+    *modes = synth.basis().size();
+    return synth.run().channels[0];
+  };
+  int m2 = 0, m3 = 0, m23 = 0, m0 = 0;
+  const auto u22 = run("[0.0, 1.0, 0.0]", "[0.0, 1.0, 0.0]", &m2);
+  const auto u33 = run("[0.0, 0.0, 1.0]", "[0.0, 0.0, 1.0]", &m3);
+  const auto u32 = run("[0.0, 0.0, 1.0]", "[0.0, 1.0, 0.0]", &m0);
+  const auto ud2 = run("[0.0, 0.7071067811865476, 0.7071067811865476]", "[0.0, 1.0, 0.0]", &m23);
+  EXPECT_EQ(m2, 30);
+  EXPECT_EQ(m3, 30);
+  EXPECT_EQ(m23, 30);  // 15 per plane: the lowest 30 of both
+  double peak = 0, d33 = 0, d32 = 0;
+  for (size_t i = 0; i < u22.size(); ++i) {
+    peak = std::max(peak, std::abs(u22[i]));
+    d33 = std::max(d33, std::abs(u33[i] - u22[i]));
+    d32 = std::max(d32, std::abs(u32[i]));
+  }
+  EXPECT_GT(peak, 1e-4);
+  EXPECT_LT(d33, 1e-9 * peak);
+  EXPECT_LT(d32, 1e-12 * peak);
+  // The diagonal pluck with 15 modes per plane vs E₂ with 15 modes.
+  int m15 = 0;
+  StringSpec spec;
+  spec.excitation = "type = \"pluck\"\nposition = 0.3\namplitude = 1e-3";
+  spec.audio = "duration = 0.01\nmodes = 15\nquantity = \"displacement\"";
+  const SimulationConfig cfg = config_of(spec);
+  ModalSynthesizer s15(modal_basis(cfg), *cfg.excitation, *cfg.audio);
+  m15 = s15.basis().size();
+  const auto u15 = s15.run().channels[0];
+  ASSERT_EQ(m15, 15);
+  double dd = 0;
+  for (size_t i = 0; i < u15.size(); ++i) dd = std::max(dd, std::abs(ud2[i] - std::sqrt(0.5) * u15[i]));
+  EXPECT_LT(dd, 1e-9 * peak);
+}
+
 /// |Σ w_i x_i e^{−iωt_i}| with a Hann window w over [i0, i0 + n).
 double dtft(const std::vector<double>& x, long i0, long n, double rate, double f) {
   std::complex<double> s = 0;
@@ -343,10 +389,14 @@ TEST(Synthesis, HammerOnAHeavyStringMatchesTheRigidObstacleClosedForm) {
     const double dmax = std::pow(q * M * v0 * v0 / (2 * K), 1 / q);
     const double tc = 2 * dmax / v0 * std::tgamma(1 + 1 / q) * std::sqrt(kPi) / std::tgamma(0.5 + 1 / q);
     ASSERT_TRUE(r.contact.ended) << "p = " << p;
-    EXPECT_NEAR(r.contact.duration, tc, 1e-3 * tc) << "p = " << p;
-    EXPECT_NEAR(r.contact.max_compression, dmax, 1e-3 * dmax) << "p = " << p;
+    std::printf("rigid obstacle p = %g: t_c %.6g ms (closed form %.6g), rel. errors t_c %.2e, "
+                "delta_max %.2e, v_after %.2e\n",
+                p, r.contact.duration * 1e3, tc * 1e3, r.contact.duration / tc - 1,
+                r.contact.max_compression / dmax - 1, -r.contact.release_velocity / v0 - 1);
+    EXPECT_NEAR(r.contact.duration, tc, 2e-4 * tc) << "p = " << p;
+    EXPECT_NEAR(r.contact.max_compression, dmax, 2e-4 * dmax) << "p = " << p;
     EXPECT_NEAR(r.contact.max_force, K * std::pow(dmax, p), 3e-3 * K * std::pow(dmax, p)) << "p = " << p;
-    EXPECT_NEAR(r.contact.release_velocity, -v0, 1e-3 * v0) << "p = " << p;
+    EXPECT_NEAR(r.contact.release_velocity, -v0, 1e-4 * v0) << "p = " << p;
   }
 }
 
