@@ -150,10 +150,10 @@ TEST(Synthesis, PluckReleaseOfAnIdealStringIsPeriodicAndFollowsTheTriangleSeries
   // Modal amplitudes at a pickup: q_n(0) φ_n(x_p) = b_n sin(nπx_p/L), the
   // triangle's sine series b_n = 2hL²/(π²n²x0(L−x0)) sin(nπx0/L).
   // Tolerance 0.8 %: the discrete static deflection under a point force
-  // exceeds the triangle by a local spike at the loaded node (the element's
-  // rotation/shear mechanism, ≈ 1/N, and the bending boundary layer
-  // √(EI/T)/L ≈ 1.2e-3), so the triangle part is scaled down by a uniform
-  // 0.65 % at N = 200 (1.2 % at N = 100, 0.41 % at N = 400).
+  // falls short of the triangle by a local dip at the loaded node (the
+  // element's rotation/shear mechanism, ≈ 1/N, and the bending boundary
+  // layer √(EI/T)/L ≈ 1.2e-3), so with d·u(x0) = amplitude the triangle part
+  // is a uniform 0.65 % higher at N = 200 (1.2 % at N = 100, 0.41 % at N = 400).
   for (int p = 0; p < 2; ++p) {
     const double xp = cfg.audio->pickups[p] * L;
     for (int i = 0; i < basis.size(); ++i) {
@@ -185,6 +185,26 @@ TEST(Synthesis, PluckReleaseOfAnIdealStringIsPeriodicAndFollowsTheTriangleSeries
   const double E0 = synth.string_energy();
   for (int i = 0; i < 1000; ++i) synth.step();
   EXPECT_NEAR(synth.string_energy(), E0, 1e-12 * E0);
+}
+
+TEST(Synthesis, PluckReleaseWithAllTransverseModesStartsAtTheAmplitudeAtRest) {
+  // N = 20: all 19 transverse modes of the plane are below Nyquist, so the
+  // synthesised u(x0, 0) is the whole static deflection, = amplitude.
+  StringSpec spec;
+  spec.elements = 20;
+  spec.excitation = "type = \"pluck\"\nposition = 0.3\namplitude = 2e-3";
+  spec.audio = "sample_rate = 96000\nduration = 0.001\npickups = [0.3, 0.65]\nquantity = \"displacement\"";
+  const SimulationConfig cfg = config_of(spec);
+  ModalSynthesizer synth(modal_basis(cfg), *cfg.excitation, *cfg.audio);
+  ASSERT_EQ(synth.basis().size(), 19);
+  EXPECT_NEAR(synth.output(0), 2e-3, 1e-14);
+  // Elsewhere the triangle h (L − x)/(L − x0), higher by the dip at the
+  // loaded node (≈ 1.3/N = 6.5 % here; see the Fourier-series test).
+  EXPECT_NEAR(synth.output(1), 2e-3 * 0.35 / 0.7, 0.1 * 1e-3);
+  AudioOptions v = *cfg.audio;
+  v.quantity = AudioOptions::Quantity::kVelocity;
+  ModalSynthesizer at_rest(synth.basis(), *cfg.excitation, v);
+  EXPECT_EQ(at_rest.output(0), 0.0);
 }
 
 TEST(Synthesis, BridgeForceOfEachModeIsTheTensionTimesTheEndSlope) {

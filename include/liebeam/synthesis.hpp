@@ -45,9 +45,13 @@
 /// Excitations:
 /// - pluck "release": u(0) = the static deflection under a point force at
 ///   x0, scaled so that d·u(x0) = amplitude: q_n(0) = P e_n/ω_n² with
-///   P = amplitude / Σ e_m²/ω_m² summed over all modes of the plane(s)
-///   (K⁻¹ = Σ φφᵀ/ω²: the full static solution, before the truncation);
-///   q̇_n(0) = 0.
+///   P = amplitude / Σ e_m²/ω_m² summed over all transverse modes of the
+///   plane(s), also those above Nyquist (K⁻¹ = Σ φφᵀ/ω²: the static
+///   solution before the truncation; the shear branch, at MHz and never
+///   synthesised, is left out); q̇_n(0) = 0. The discrete deflection falls
+///   short of the triangle by a local dip at the loaded node (≈ 1.3/N of
+///   the amplitude, tested), so the partials are ≈ 0.65 % above the
+///   triangle's at N = 200.
 /// - pluck "pulse": F(t) = pulse_force · ½(1 − cos 2πt/T_p), t < T_p,
 ///   sampled at the internal steps (linear in between: O(h²)).
 /// - force-file: F(t) of read_force_file() at the internal steps.
