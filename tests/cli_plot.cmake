@@ -12,6 +12,12 @@ run 0 /usr/bin/python3 \"$P\" all \"$D/run\"
 png \"$D/run/energy.png\"
 png \"$D/run/shapes.png\"
 grep -q 'energy.png' \"$D/stdout\" || fail 'plot.py did not print what it wrote'
+# A WAV from modal synthesis, with the predicted partials of `modes`.
+run 0 \"$L\" synth --quiet --set audio.duration=0.1 --out \"$D/synth\"
+run 0 \"$L\" modes --quiet --count 8 --set string.elements=50 --out \"$D/synth\"
+run 0 /usr/bin/python3 \"$P\" all \"$D/synth\"
+png \"$D/synth/spectrum.png\"
+png \"$D/synth/spectrogram.png\"
 mkdir -p \"$D/empty\"
 run 2 /usr/bin/python3 \"$P\" energy \"$D/empty\"
 grep -q 'energy.csv not found' \"$D/stderr\" || fail \"no clear error: $(cat \"$D/stderr\")\"
