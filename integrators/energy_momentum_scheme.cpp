@@ -255,6 +255,10 @@ class EnergyMomentumScheme final : public Integrator {
 
  private:
   StepStatus do_step() override;
+  void refresh_loads() override {
+    const Discretisation& d = discretisation();
+    for (int a = 0; a < d.nodes(); ++a) load_now_[a] = d.spatial_load(a, time());
+  }
 
   /// Node and element terms of (3.4) at ζ = zeta_, with Jacobians if asked.
   struct Terms {

@@ -605,6 +605,12 @@ Diagnostics ExplicitScheme<Map>::diagnostics() const {
   return out;
 }
 
+template <typename Map>
+void ExplicitScheme<Map>::refresh_loads() {
+  const Discretisation& d = discretisation();
+  for (int a = 0; a < d.nodes(); ++a) load_[a] = d.spatial_load(a, time());
+}
+
 template class ExplicitScheme<CayleyMap>;
 template class ExplicitScheme<ExpMap>;
 template Vector6 explicit_dep_residual<CayleyMap>(const Discretisation&, double,

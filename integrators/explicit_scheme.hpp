@@ -118,6 +118,7 @@ class ExplicitScheme final : public Integrator {
 
  private:
   StepStatus do_step() override;
+  void refresh_loads() override;
   /// Solves (2.2) at node a for ξ (in: initial guess, out: solution); p is
   /// the right-hand side with the mass-proportional term of ξ^{j−1} moved to it.
   bool solve_node(int a, const Vector6& p, Vector6* xi, int* iterations, double* residual) const;

@@ -707,6 +707,12 @@ Diagnostics ImplicitScheme<Map>::diagnostics() const {
   return out;
 }
 
+template <typename Map>
+void ImplicitScheme<Map>::refresh_loads() {
+  const Discretisation& d = discretisation();
+  for (int a = 0; a < d.nodes(); ++a) load_[a] = d.spatial_load(a, time());
+}
+
 template class ImplicitScheme<CayleyMap>;
 template class ImplicitScheme<ExpMap>;
 

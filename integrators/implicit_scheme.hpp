@@ -205,6 +205,7 @@ class ImplicitScheme final : public Integrator {
   Vector6 column_mask(int b) const;
 
   StepStatus do_step() override;
+  void refresh_loads() override;
   /// max_a ‖𝕁^{−½}R_a‖ / scale_a at unknown_ (and that node): one residual pass.
   double relative_residual(int* worst);
   /// ‖𝕁^{−½}R_a‖ / max(scale_a, 1e-10 max_known_scale_) (∞ for 0/0 ≠ 0 and NaN).

@@ -69,6 +69,17 @@ const StepStatus& Integrator::step() {
   return last_status_;
 }
 
+void Integrator::set_load_vector(int index, const Vector3& vector) {
+  disc_.set_load_vector(index, vector);
+  refresh_loads();
+}
+
+void Integrator::set_load_vectors(int first, std::span<const Vector3> vectors) {
+  for (std::size_t i = 0; i < vectors.size(); ++i)
+    disc_.set_load_vector(first + static_cast<int>(i), vectors[i]);
+  refresh_loads();
+}
+
 namespace {
 struct StableEstimate {
   double dt;

@@ -77,6 +77,9 @@ class Discretisation {
   static Vector6 to_body(const Se3& g, const Vector6& w) {
     return twist<double>(g.R.transpose() * w.head<3>(), g.R.transpose() * w.tail<3>());
   }
+  /// Replaces the vector of load i of the model (Integrator::set_load_vector).
+  /// Throws std::out_of_range for a bad index.
+  void set_load_vector(int i, const Vector3& v) { model_.loads.at(static_cast<std::size_t>(i)).vector = v; }
   /// True when some load is present (skips the load evaluation otherwise).
   bool has_loads() const { return !model_.loads.empty(); }
 

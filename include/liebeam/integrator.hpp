@@ -9,6 +9,7 @@
 /// and never know which scheme ran.
 
 #include <memory>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -124,11 +125,24 @@ class Integrator {
   /// Energy and momentum at time().
   virtual Diagnostics diagnostics() const = 0;
 
+  /// Replaces the vector of model load `index` (BeamModel::loads order;
+  /// Load::vector, its profile unchanged) from time() on: the next step
+  /// j → j+1 takes both L(t_j) and L(t_{j+1}) with the new vector, in every
+  /// scheme, and external_work integrates it along that step as any load.
+  /// This is how a force that depends on the state reaches the schemes (a
+  /// hammer, excitation.hpp: the force for step j → j+1 computed from g^j
+  /// between the steps). No allocation. Throws std::out_of_range for a bad index.
+  void set_load_vector(int index, const Vector3& vector);
+  /// The same for loads first, first+1, … (one refresh of the scheme's loads).
+  void set_load_vectors(int first, std::span<const Vector3> vectors);
+
  protected:
   Integrator(Discretisation disc, IntegratorOptions options);
 
  private:
   virtual StepStatus do_step() = 0;
+  /// Re-reads the loads at time() into what the scheme keeps of L(t_j).
+  virtual void refresh_loads() = 0;
 
   Discretisation disc_;
   IntegratorOptions options_;
