@@ -1340,7 +1340,6 @@ constexpr const char* kFlyingBeam =
 # round-off and the total energy oscillates at O(dt^2) without drift.
 # Dimensionless constants in the spirit of the classical flying-beam benchmarks.
 #
-#   liebeam simulate                    # runs this
 #   liebeam example flying-beam > flying.toml && liebeam simulate flying.toml
 
 [beam]
@@ -1827,7 +1826,7 @@ constexpr const char* kPianoC4 = R"toml(# liebeam example: piano-c4 (the built-i
 
 [string]
 length = 0.62                 # [m] between the pins (stretched)
-elements = 50                 # nonlinear run: cost ~ elements; modal synthesis: try 200
+elements = 25                 # nonlinear run (1 s: ~1 min here; nodes at 0.12 L and 0.8 L); modal synthesis: try 200
 diameter = 0.0010139588492895472   # [m]: mu = 6.3387e-3 kg/m at density 7850
 density = 7882.56746257119      # [kg/m^3], 7850 (1 + alpha): see `liebeam example steel-string`
 young = 2.0e11
@@ -1860,6 +1859,11 @@ format = "float"              # "float" | "pcm24"; peak normalised to -1 dBFS
 [integrator]
 scheme = "energy-momentum"    # stable at audio rates (the implicit scheme is not, README)
 map = "cayley"
+tolerance = 1e-9              # the solve stalls at 1e-11 … 3e-10 here (README, solver tolerance)
+
+[output]
+dir = "out"
+every = 100                   # energy.csv / trajectory.csv rows (the sound is sampled every step)
 )toml";
 
 constexpr Example kExamples[] = {

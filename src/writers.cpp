@@ -264,6 +264,11 @@ SummaryJsonWriter::SummaryJsonWriter(std::string path, const EnergyMonitor& moni
                                      double duration)
     : path_(std::move(path)), monitor_(monitor), duration_(duration) {}
 
+void SummaryJsonWriter::add_section(std::string key,
+                                    std::function<std::string(const RunResult&)> json_of) {
+  sections_.emplace_back(std::move(key), std::move(json_of));
+}
+
 void SummaryJsonWriter::begin(const Integrator& integrator, long planned_steps) {
   RunResult provisional;
   provisional.planned_steps = planned_steps;
@@ -272,6 +277,11 @@ void SummaryJsonWriter::begin(const Integrator& integrator, long planned_steps) 
 
 void SummaryJsonWriter::end(const Integrator& integrator, const RunResult& result) {
   json_ = summary_json(integrator, monitor_, result, duration_);
+  // summary_json ends "\n}\n": the sections go before the closing brace.
+  for (const auto& [key, json_of] : sections_) {
+    json_.resize(json_.size() - 3);
+    json_ += ",\n  " + json_quote(key) + ": " + json_of(result) + "\n}\n";
+  }
   write(json_);
 }
 

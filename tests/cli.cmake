@@ -39,6 +39,10 @@ stderr_is_error() {
 }
 # summary FILE STATUS: valid JSON with all the required fields and "status": STATUS.
 summary() { "$CMAKE" -DFILE="$1" -DSTATUS="$2" -P "$CHECK" || fail "summary check of $1"; }
+# flying_beam: writes the flying-beam example to $FB (the tests below that
+# were written for it pass it explicitly; the built-in default is piano-c4).
+FB="$D/flying-beam.toml"
+flying_beam() { "$L" example flying-beam > "$FB" || fail "example flying-beam"; }
 # csv_ok FILE FIELDS ROWS: FIELDS numeric fields per data row, ROWS data rows, complete last line.
 csv_ok() {
   [ -s "$1" ] || fail "$1 missing or empty"
@@ -139,8 +143,10 @@ run 0 "$L" simulate "$D/flying.toml" --quiet --set integrator.duration=0.02 --ou
 summary "$D/flying/summary.json" ok
 for name in $("$L" example --list); do
   "$L" example "$name" > "$D/$name.toml" || fail "example $name"
-  # Every example runs (the static ones too, given a duration).
-  "$L" simulate "$D/$name.toml" --quiet --set integrator.duration=0.02 --out "$D/$name" 2>"$D/stderr"
+  # Every example runs (the static ones too, given a duration; the sound
+  # ones take theirs from [audio]).
+  if grep -q '^\[audio\]' "$D/$name.toml"; then short=audio.duration=0.02; else short=integrator.duration=0.02; fi
+  "$L" simulate "$D/$name.toml" --quiet --set "$short" --out "$D/$name" 2>"$D/stderr"
   rc=$?
   [ "$rc" -eq 0 ] || { cat "$D/stderr" >&2; fail "example $name: exit code $rc"; }
   summary "$D/$name/summary.json" ok
@@ -148,8 +154,9 @@ done
 ]=])
 
   liebeam_cli_test(simulate_outputs [=[
-# Built-in default, 500 steps, a row every 10: 51 rows, 17 nodes.
-run 0 "$L" simulate --set integrator.duration=0.5 --set output.every=10 --out "$D/out"
+# flying-beam, 500 steps, a row every 10: 51 rows, 17 nodes.
+flying_beam
+run 0 "$L" simulate "$FB" --set integrator.duration=0.5 --set output.every=10 --out "$D/out"
 [ "$(head -n 1 "$D/out/energy.csv")" = "$HEADER" ] || fail "energy.csv header: $(head -n 1 "$D/out/energy.csv")"
 csv_ok "$D/out/energy.csv" 12 51
 [ "$(head -n 1 "$D/out/trajectory.csv")" = 't,node,x,y,z,rx,ry,rz' ] || fail "trajectory.csv header"
@@ -163,7 +170,8 @@ grep -Eq '^liebeam: 500 steps' "$D/stderr" || fail "no end report on stderr: $(c
   liebeam_cli_test(dissipated_column [=[
 # A damped run: energy.csv's dissipated column grows, total = K + V + D - W on
 # every row, and summary.json reports it.
-run 0 "$L" simulate --quiet --set damping.mass_proportional=0.5 --set integrator.duration=1 --set output.every=100 --out "$D/out"
+flying_beam
+run 0 "$L" simulate "$FB" --quiet --set damping.mass_proportional=0.5 --set integrator.duration=1 --set output.every=100 --out "$D/out"
 csv_ok "$D/out/energy.csv" 12 11
 awk -F, 'NR > 1 { if (($2 + $3 + $4 - $5) - $6 > 1e-9 * ($2 + $3) || $6 - ($2 + $3 + $4 - $5) > 1e-9 * ($2 + $3)) exit 1; d = $4; e = $2 + $3 }
          END { if (!(d > 0.2 * e)) exit 1 }' "$D/out/energy.csv" || fail "dissipated column: $(tail -n 1 "$D/out/energy.csv")"
@@ -172,15 +180,17 @@ grep -Eq '"final_dissipated": [1-9]' "$D/out/summary.json" || fail "summary.json
 ]=])
 
   liebeam_cli_test(default_run [=[
-# The built-in default runs as is (the README's quick start).
-run 0 "$L" simulate --quiet --out "$D/out"
+# The built-in default (piano-c4, the README's quick start) runs as is,
+# shortened here to 0.02 s of sound; default_wav (cli_audio.cmake) checks its WAV.
+run 0 "$L" simulate --quiet --set audio.duration=0.02 --out "$D/out"
 [ ! -s "$D/stderr" ] || fail "--quiet but stderr: $(cat "$D/stderr")"
 summary "$D/out/summary.json" ok
 [ "$(head -n 1 "$D/out/energy.csv")" = "$HEADER" ] || fail "energy.csv header"
 ]=])
 
   liebeam_cli_test(json_and_quiet [=[
-run 0 "$L" simulate --json --quiet --set integrator.duration=0.05 --out "$D/out"
+flying_beam
+run 0 "$L" simulate "$FB" --json --quiet --set integrator.duration=0.05 --out "$D/out"
 [ ! -s "$D/stderr" ] || fail "--quiet but stderr: $(cat "$D/stderr")"
 cp "$D/stdout" "$D/printed.json"
 summary "$D/printed.json" ok
@@ -188,16 +198,18 @@ cmp -s "$D/printed.json" "$D/out/summary.json" || fail "--json output differs fr
 ]=])
 
   liebeam_cli_test(out_overrides_output_dir [=[
+flying_beam
 cd "$D" || exit 1
-run 0 "$L" simulate --quiet --set integrator.duration=0.01 --set output.dir=from_config --out from_flag
+run 0 "$L" simulate "$FB" --quiet --set integrator.duration=0.01 --set output.dir=from_config --out from_flag
 [ -s from_flag/energy.csv ] || fail "--out ignored"
 [ ! -e from_config ] || fail "output.dir used despite --out"
-run 0 "$L" simulate --quiet --set integrator.duration=0.01 --set output.dir=from_config
+run 0 "$L" simulate "$FB" --quiet --set integrator.duration=0.01 --set output.dir=from_config
 [ -s from_config/energy.csv ] || fail "output.dir ignored"
 ]=])
 
   liebeam_cli_test(unknown_key [=[
-run 2 "$L" simulate --set beam.lenght=3 --out "$D/out"
+flying_beam
+run 2 "$L" simulate "$FB" --set beam.lenght=3 --out "$D/out"
 stderr_is_error "unknown key 'beam\.lenght' \(did you mean 'beam\.length'\?\)"
 # From a file: the message gives file:line:column.
 "$L" example flying-beam | sed 's/^length = /lenght = /' > "$D/bad.toml"
@@ -209,17 +221,18 @@ stderr_is_error "bad\.toml:$line:1: unknown key 'beam\.lenght' \(did you mean 'b
 ]=])
 
   liebeam_cli_test(bad_values [=[
-run 2 "$L" simulate --set beam.length=-1 --out "$D/out"
+flying_beam
+run 2 "$L" simulate "$FB" --set beam.length=-1 --out "$D/out"
 stderr_is_error "beam\.length = -1 violates length > 0"
-run 2 "$L" simulate --set beam.elements=0 --out "$D/out"
+run 2 "$L" simulate "$FB" --set beam.elements=0 --out "$D/out"
 stderr_is_error "beam\.elements = 0 violates"
-run 2 "$L" simulate --set beam.elements=ten --out "$D/out"
+run 2 "$L" simulate "$FB" --set beam.elements=ten --out "$D/out"
 stderr_is_error 'beam\.elements = "ten" must be an integer'
-run 2 "$L" simulate --set integrator.dt=0 --out "$D/out"
+run 2 "$L" simulate "$FB" --set integrator.dt=0 --out "$D/out"
 stderr_is_error "integrator\.dt = 0 violates dt > 0"
-run 2 "$L" simulate --set integrator.scheme=rk4 --out "$D/out"
+run 2 "$L" simulate "$FB" --set integrator.scheme=rk4 --out "$D/out"
 stderr_is_error 'integrator\.scheme = "rk4" must be one of "explicit", "implicit", "energy-momentum"'
-run 2 "$L" simulate --set integrator.duration=nan --out "$D/out"
+run 2 "$L" simulate "$FB" --set integrator.duration=nan --out "$D/out"
 stderr_is_error "integrator\.duration = nan must be finite"
 printf '[beam]\nlength = = 1\n' > "$D/syntax.toml"
 run 2 "$L" simulate "$D/syntax.toml"
@@ -229,11 +242,12 @@ stderr_is_error "does-not-exist\.toml: cannot read config file"
 ]=])
 
   liebeam_cli_test(unstable_time_step [=[
-# Above the stable estimate (about 6.2e-3 s for the default): refused, estimate given.
-run 2 "$L" simulate --set integrator.dt=0.01 --out "$D/out"
+# Above the stable estimate (about 6.2e-3 s for flying-beam): refused, estimate given.
+flying_beam
+run 2 "$L" simulate "$FB" --set integrator.dt=0.01 --out "$D/out"
 stderr_is_error "dt = 0\.01.*0\.0062[0-9]*"
 # Allowed when forced (the input stage accepts it; a short run).
-run 0 "$L" simulate --quiet --set integrator.dt=0.0065 --set integrator.duration=0.013 --set integrator.allow_unstable_time_step=true --out "$D/forced"
+run 0 "$L" simulate "$FB" --quiet --set integrator.dt=0.0065 --set integrator.duration=0.013 --set integrator.allow_unstable_time_step=true --out "$D/forced"
 ]=])
 
   liebeam_cli_test(bad_usage [=[
@@ -245,13 +259,15 @@ run 2 "$L" frobnicate
 stderr_is_error "frobnicate"
 run 0 "$L" --help
 grep -q simulate "$D/stdout" || fail "--help does not mention simulate"
-run 2 "$L" simulate --out /dev/null/cannot-be-a-dir
+flying_beam
+run 2 "$L" simulate "$FB" --out /dev/null/cannot-be-a-dir
 stderr_is_error "cannot create output directory '/dev/null/cannot-be-a-dir'"
 ]=])
 
   liebeam_cli_test(solver_failure [=[
 # One iteration to 1e-16 cannot converge: exit 3, files valid, summary says failed.
-run 3 "$L" simulate --set integrator.max_iterations=1 --set integrator.tolerance=1e-16 --set output.every=1 --out "$D/out"
+flying_beam
+run 3 "$L" simulate "$FB" --set integrator.max_iterations=1 --set integrator.tolerance=1e-16 --set output.every=1 --out "$D/out"
 stderr_is_error "step [0-9]+.*residual"
 summary "$D/out/summary.json" failed
 [ "$(head -n 1 "$D/out/energy.csv")" = "$HEADER" ] || fail "energy.csv header"

@@ -110,9 +110,11 @@ TEST(ConfigExamples, EveryExampleParsesValidatesAndIsBelowTheStableStep) {
       // The coupled schemes have no CFL limit to check; the integrator builds.
       EXPECT_NO_THROW(make_integrator(c.model, c.initial, c.integrator));
     }
-    // Runs in about a second or less: bounded node-steps.
+    // Runs in about a second or less: bounded node-steps. A sound example
+    // runs its [audio] duration (piano-c4, the default: 1 s at 44.1 kHz,
+    // timed in the README's "Sound" section): bounded by 5e6.
     const double node_steps = c.duration / c.integrator.dt * c.model.nodes();
-    EXPECT_LT(node_steps, 1e6);
+    EXPECT_LT(node_steps, c.audio ? 5e6 : 1e6);
   }
 }
 

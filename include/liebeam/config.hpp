@@ -87,6 +87,6 @@ std::vector<std::string> example_names();
 /// Throws ConfigError for an unknown name (listing the known ones).
 std::string example_config(const std::string& name);
 /// The built-in default run of `liebeam simulate` with no config.
-inline constexpr const char* kDefaultExample = "flying-beam";
+inline constexpr const char* kDefaultExample = "piano-c4";
 
 }  // namespace liebeam

@@ -14,8 +14,10 @@
 /// when the file cannot be opened).
 
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "liebeam/observer.hpp"
@@ -138,6 +140,11 @@ class SummaryJsonWriter final : public Observer {
   void observe(const Integrator&) override {}
   void end(const Integrator& integrator, const RunResult& result) override;
 
+  /// Adds a top-level member "key": json_of(result) to the summary written
+  /// by end() (after the standard ones; json_of returns a JSON value). For
+  /// what only the caller knows, e.g. the "audio" object of `liebeam simulate`.
+  void add_section(std::string key, std::function<std::string(const RunResult&)> json_of);
+
   /// The JSON written by end() (empty before).
   const std::string& json() const { return json_; }
   bool ok() const { return error_.empty(); }
@@ -149,6 +156,7 @@ class SummaryJsonWriter final : public Observer {
   std::string path_;
   const EnergyMonitor& monitor_;
   double duration_;
+  std::vector<std::pair<std::string, std::function<std::string(const RunResult&)>>> sections_;
   std::string json_;
   std::string error_;
 };

@@ -34,7 +34,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "liebeam/audio.hpp"
 #include "liebeam/config.hpp"
+#include "liebeam/excitation.hpp"
 #include "liebeam/integrator.hpp"
 #include "liebeam/modes.hpp"
 #include "liebeam/observer.hpp"
@@ -138,6 +140,19 @@ int simulate(const SimulateArgs& args) {
                                  &cfg, &source))
     return rc;
 
+  // Sound ([string] + [audio]): the excitation's loads, the losses and the
+  // pluck's initial shape go into the model (excitation.hpp).
+  std::unique_ptr<liebeam::NonlinearString> string;
+  if (cfg.audio) {
+    try {
+      string = std::make_unique<liebeam::NonlinearString>(liebeam::make_nonlinear_string(cfg));
+    } catch (const std::exception& e) {
+      return error(source + ": " + e.what(), kExitBadInput);
+    }
+    cfg.model = string->model;
+    cfg.initial = string->initial;
+  }
+
   // The model, checked once more by the integrator (stable time step).
   std::unique_ptr<liebeam::Integrator> integrator;
   try {
@@ -166,6 +181,70 @@ int simulate(const SimulateArgs& args) {
   }
   liebeam::EnergyMonitor monitor;
   liebeam::SummaryJsonWriter summary((dir / "summary.json").string(), monitor, cfg.duration);
+  std::vector<liebeam::Observer*> observers{&monitor, energy.get(), trajectory.get()};
+  std::unique_ptr<liebeam::StringDriver> driver;
+  std::unique_ptr<liebeam::AudioRecorder> recorder;
+  double wav_scale = 0;
+  std::string wav_problem;
+  const fs::path wav_path = cfg.audio ? dir / cfg.audio->file : fs::path();
+  if (string) {
+    try {
+      driver = std::make_unique<liebeam::StringDriver>(*integrator, *string);
+    } catch (const std::exception& e) {  // unreadable force file
+      return error(source + ": " + e.what(), kExitBadInput);
+    }
+    recorder = std::make_unique<liebeam::AudioRecorder>(*string, *cfg.audio);
+    observers.insert(observers.begin(), driver.get());
+    observers.push_back(recorder.get());
+    summary.add_section("audio", [&](const liebeam::RunResult& r) {
+      const liebeam::AudioOptions& a = *cfg.audio;
+      const double peak = liebeam::peak_of(recorder->channels());
+      try {
+        wav_scale = liebeam::wav_scale(recorder->channels(), a);
+      } catch (const std::exception& e) {
+        wav_problem = e.what();
+      }
+      const long samples = recorder->channels().empty() ? 0 : long(recorder->channels()[0].size());
+      const double seconds = double(samples) / a.sample_rate;
+      std::string j = "{\n";
+      const auto field = [&j](const char* k, const std::string& v, bool last = false) {
+        j += std::string("    \"") + k + "\": " + v + (last ? "\n" : ",\n");
+      };
+      field("file", liebeam::json_quote(a.file));
+      field("sample_rate", std::to_string(a.sample_rate));
+      field("oversampling", std::to_string(a.oversampling));
+      field("samples", std::to_string(samples));
+      field("planned_samples", std::to_string(a.samples()));
+      field("channels", std::to_string(recorder->channel_count()));
+      field("quantity", liebeam::json_quote(liebeam::to_string(a.quantity)));
+      field("format", liebeam::json_quote(liebeam::to_string(a.format)));
+      std::string pickups = "[";
+      for (std::size_t i = 0; i < a.pickups.size(); ++i)
+        pickups += (i ? ", " : "") + liebeam::json_number(a.pickups[i]);
+      field("pickups", pickups + "]");
+      field("peak", liebeam::json_number(peak));
+      field("scale", wav_problem.empty() ? liebeam::json_number(wav_scale) : "null");
+      field("real_time_factor", liebeam::json_number(r.wall_seconds > 0 ? seconds / r.wall_seconds : 0));
+      field("excitation", liebeam::json_quote(liebeam::to_string(string->excitation.type)));
+      field("excitation_node", std::to_string(string->excitation_node));
+      field("losses", "{\"b1\": " + liebeam::json_number(string->b1) +
+                          ", \"b2\": " + liebeam::json_number(string->b2) + "}");
+      if (string->excitation.type == liebeam::Excitation::Type::kStrike)
+        field("hammer", "{\"contact_duration\": " + liebeam::json_number(driver->contact_duration()) +
+                            ", \"max_force\": " + liebeam::json_number(driver->max_force()) +
+                            ", \"impulse\": " + liebeam::json_number(driver->impulse()) +
+                            ", \"velocity_final\": " + liebeam::json_number(driver->hammer_velocity()) +
+                            "}");
+      if (string->force_load < 0)
+        field("pluck", "{\"amplitude\": " + liebeam::json_number(string->pluck_amplitude) +
+                           ", \"static_force\": " + liebeam::json_number(string->pluck_force) + "}");
+      j.pop_back();
+      j.pop_back();  // the last ",\n"
+      j += "\n  }";
+      return j;
+    });
+  }
+  observers.push_back(&summary);
 
   Progress progress;
   liebeam::RunOptions options;
@@ -174,9 +253,18 @@ int simulate(const SimulateArgs& args) {
     options.progress = [&progress](long done, long planned, double elapsed) {
       progress.report(done, planned, elapsed);
     };
-  const liebeam::RunResult result = liebeam::run(
-      *integrator, options, {&monitor, energy.get(), trajectory.get(), &summary});
+  const liebeam::RunResult result = liebeam::run(*integrator, options, observers);
   progress.finish();
+  // The WAV (also after a failed step: the sound up to it).
+  if (recorder) {
+    if (!wav_problem.empty()) return error(wav_path.string() + ": " + wav_problem, kExitInternal);
+    try {
+      liebeam::write_wav(wav_path.string(), recorder->channels(), cfg.audio->sample_rate,
+                         cfg.audio->format, wav_scale);
+    } catch (const std::exception& e) {
+      return error(e.what(), kExitInternal);
+    }
+  }
 
   if (args.json) {
     std::cout << summary.json();
@@ -203,6 +291,15 @@ int simulate(const SimulateArgs& args) {
                   monitor.angular_max_abs_change(), result.iterations_per_step(),
                   result.solve_seconds_per_step(), cfg.output.dir.c_str());
     std::cerr << buf << std::endl;
+    if (recorder) {
+      const double seconds =
+          double(recorder->channels().empty() ? 0 : recorder->channels()[0].size()) /
+          cfg.audio->sample_rate;
+      std::snprintf(buf, sizeof buf, "liebeam: sound %s: %.3g s at %d Hz, real-time factor %.3g",
+                    wav_path.string().c_str(), seconds, cfg.audio->sample_rate,
+                    result.wall_seconds > 0 ? seconds / result.wall_seconds : 0.0);
+      std::cerr << buf << std::endl;
+    }
   }
   return kExitOk;
 }
