@@ -222,6 +222,28 @@ TEST(Pluck, ReleaseStartsAtAmplitudeAtRest) {
   EXPECT_LT(F, 1.05 * F_string);
 }
 
+// Pulse: the string receives ∫F dt = pulse_force · pulse_duration / 2 of the
+// raised cosine (each step takes the mean of the profile at its ends: the
+// trapezoidal rule, exact here for a whole number of steps per pulse), and its
+// energy is the work of that force: K + V + D − W stays constant.
+TEST(Pluck, PulseImpulseAndWork) {
+  auto r = make_rig(c4_toml(20, "type = \"pluck\"\npluck = \"pulse\"\nposition = 0.3\npulse_force = 2.0\n"
+                                "pulse_duration = 5.1020408163265306e-4",  // 45 steps of 1/88200 s
+                            "", "oversampling = 2\nduration = 1e-3"));
+  StringDriver driver(*r->integrator, r->string);
+  HammerLog log;
+  log.driver = &driver;
+  RunOptions ro;
+  ro.duration = 1e-3;
+  ASSERT_FALSE(run(*r->integrator, ro, {&driver, &log}).failed);
+  const double T = 45.0 / 88200;
+  EXPECT_NEAR(driver.impulse(), 2.0 * T / 2, 1e-15);
+  EXPECT_NEAR(driver.contact_duration(), T, 1e-12 * T);
+  EXPECT_GT(driver.work_on_string(), 0);
+  EXPECT_NEAR(log.work.back(), driver.work_on_string(), 1e-12 * driver.work_on_string());
+  EXPECT_NEAR(log.scheme_total.back(), log.scheme_total.front(), 1e-8 * driver.work_on_string());
+}
+
 // ------------------------------------------------------------ losses
 
 // The energy of an initial mode-n velocity field decays at 2σ with
