@@ -6,7 +6,8 @@ Reads one or more files written with --benchmark_out=FILE
 for each scheme (explicit, implicit, energy-momentum), the CPU time per
 node-step for each N and map and its ratio to the baseline measured in the same
 binary (default: one 6x6 LU solve), then the steel-wire time-to-solution table
-(wall time, ratio to the explicit scheme, accuracy).
+(wall time, ratio to the explicit scheme, accuracy), then the real-time factor
+of the nonlinear piano string (string_audio_bench).
 
     python3 bench/report.py build/bench/results/*.json
     python3 bench/report.py --format markdown --commit abc123 FILE.json
@@ -26,6 +27,7 @@ from collections import defaultdict
 STEP_RE = re.compile(
     r"^BM_(?P<family>Explicit|Implicit|EnergyMomentum)Step/(?P<map>[A-Za-z0-9_]+)/(?:N:)?(?P<n>\d+)$")
 WIRE_RE = re.compile(r"^BM_SteelWire/(?P<scheme>[A-Za-z0-9_]+)")
+AUDIO_RE = re.compile(r"^BM_StringAudio/(?P<scheme>[A-Za-z0-9_]+)/N:(?P<n>\d+)")
 FAMILY_TITLE = {
     "Explicit": "explicit scheme",
     "Implicit": "implicit variational scheme",
@@ -120,8 +122,16 @@ def main() -> int:
 
     tables: dict[str, dict[int, dict[str, dict]]] = defaultdict(lambda: defaultdict(dict))
     wire: dict[str, dict] = {}
+    audio: dict[str, dict[int, dict]] = defaultdict(dict)
     errors: list[str] = []
     for name, r in recs.items():
+        a = AUDIO_RE.match(name)
+        if a:
+            if "error" in r:
+                errors.append(f"{name}: {r['error']}")
+            else:
+                audio[a["scheme"]][int(a["n"])] = r
+            continue
         w = WIRE_RE.match(name)
         if w:
             if "error" in r:
@@ -136,8 +146,9 @@ def main() -> int:
             errors.append(f"{name}: {r['error']}")
             continue
         tables[m["family"]][int(m["n"])][m["map"]] = r
-    if not tables and not wire:
-        print("report.py: no BM_*Step or BM_SteelWire results in the input", file=sys.stderr)
+    if not tables and not wire and not audio:
+        print("report.py: no BM_*Step, BM_SteelWire or BM_StringAudio results in the input",
+              file=sys.stderr)
         for e in errors:
             print("  " + e, file=sys.stderr)
         return 1
@@ -169,6 +180,9 @@ def main() -> int:
     if wire:
         print()
         print_wire_table(wire, md)
+    if audio:
+        print()
+        print_audio_table(audio, base_ns, ratio_name, md)
     for e in errors:
         print("ERROR " + e, file=sys.stderr)
     return 1 if errors else 0
@@ -199,6 +213,47 @@ def print_wire_table(wire: dict[str, dict], md: bool) -> None:
             print(f"{cells[0]:<16} {cells[1]:>10} {cells[2]:>9} {cells[3]:>10} {cells[4]:>10} {cells[5]:>9}")
     note = ("rel. error = max over 1/44100 s samples of the mid-wire transverse displacement error "
             "vs the explicit scheme at 1/4 of its stable dt, over the peak displacement")
+    print(("\n" + note) if md else note)
+
+
+def print_audio_table(audio: dict[str, dict[int, dict]], base_ns, ratio_name: str,
+                      md: bool) -> None:
+    title = "nonlinear piano C4 string (strike) at 44.1 kHz: real-time factor"
+    print(f"**{title}**\n" if md else title)
+    hdr = ["scheme", "N", "dt [us]", "steps/sample", "wall us/sample", "real-time factor",
+           "CPU us/sample", "RTF (CPU)"]
+    if base_ns is not None:
+        hdr.append(f"step {ratio_name}")
+    if md:
+        print("| " + " | ".join(hdr) + " |")
+        print("|---|" + "|".join("---:" for _ in hdr[1:]) + "|")
+    else:
+        print(f"{'scheme':<16} {'N':>5} {'dt [us]':>8} {'steps/smp':>9} {'wall us':>10} {'RTF':>9}"
+              f" {'CPU us':>10} {'RTF(CPU)':>9}"
+              + (f" {'step ' + ratio_name:>12}" if base_ns is not None else ""))
+    for scheme in ("energy_momentum", "implicit"):
+        for n in sorted(audio.get(scheme, {})):
+            r = audio[scheme][n]
+            ns = r["real_time"] * TO_NS[r.get("time_unit", "ns")]
+            cpu = cpu_ns(r)
+            sps = r.get("steps_per_sample", 1)
+            sample_ns = 1e9 / 44100
+            cells = [scheme, f"{n}", f"{1e6 * r.get('dt', 0):.3f}", f"{int(sps)}", f"{ns / 1e3:.1f}",
+                     f"{r.get('real_time_factor', float('nan')):.3g}", f"{cpu / 1e3:.1f}",
+                     f"{sample_ns / cpu:.3g}"]
+            if base_ns is not None:
+                cells.append(f"{cpu / sps / base_ns:.0f}")
+            if md:
+                print("| " + " | ".join(cells) + " |")
+            else:
+                print(f"{cells[0]:<16} {cells[1]:>5} {cells[2]:>8} {cells[3]:>9} {cells[4]:>10} "
+                      f"{cells[5]:>9} {cells[6]:>10} {cells[7]:>9}"
+                      + (f" {cells[8]:>12}" if base_ns is not None else ""))
+    note = ("real-time factor = seconds of sound per second of wall time (> 1: faster than real "
+            "time; RTF (CPU) the same per CPU second, less sensitive to a loaded machine); the "
+            "implicit scheme runs at 16 steps per sample, below its stability limit "
+            "2 sqrt(rho J2 / T) = 1.56 us on this string; step " + ratio_name + " = CPU time per "
+            "step over the baseline's")
     print(("\n" + note) if md else note)
 
 
