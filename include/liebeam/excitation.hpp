@@ -46,8 +46,9 @@
 ///   its mass, Δx = L/N, v the spatial node velocities of the last step,
 ///   transverse components only) as driven point loads; its (negative) work
 ///   is part of Diagnostics::external_work, so K + V + D − W stays the
-///   conserved quantity. Explicit in time: stable for 8 b2 Δt/Δx² < 2
-///   (checked).
+///   conserved quantity. Explicit in time (velocities of the last step):
+///   stable for 8 b2 Δt/Δx² < 2; make_nonlinear_string refuses > 1
+///   (the piano-c4 example: 7e-4).
 /// - kPhysical is refused (std::invalid_argument): its per-partial 1/Q has no
 ///   sound time-domain form in this model.
 
