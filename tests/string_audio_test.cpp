@@ -244,6 +244,26 @@ TEST(Pluck, PulseImpulseAndWork) {
   EXPECT_NEAR(log.scheme_total.back(), log.scheme_total.front(), 1e-8 * driver.work_on_string());
 }
 
+// Force file: a triangle F(t) (0 → 1 N at 0.1 ms → 0 at 0.3 ms) read from CSV
+// gives the string its integral 1.5e-4 N s (trapezoidal steps; the kink off
+// the time grid costs O(Δt²)).
+TEST(ForceFile, ImpulseOfTheSeries) {
+  const std::string path = ::testing::TempDir() + "string_audio_force.csv";
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fprintf(f, "time,force\n0,0\n1e-4,1\n3e-4,0\n");
+  std::fclose(f);
+  auto r = make_rig(c4_toml(20, "type = \"force-file\"\nposition = 0.3\nfile = \"" + path + "\"", "",
+                            "oversampling = 2\nduration = 5e-4"));
+  StringDriver driver(*r->integrator, r->string);
+  RunOptions ro;
+  ro.duration = 5e-4;
+  ASSERT_FALSE(run(*r->integrator, ro, {&driver}).failed);
+  EXPECT_NEAR(driver.impulse(), 1.5e-4, 2e-3 * 1.5e-4);
+  EXPECT_NEAR(driver.max_force(), 1.0, 0.1);
+  std::remove(path.c_str());
+}
+
 // ------------------------------------------------------------ losses
 
 // The energy of an initial mode-n velocity field decays at 2σ with
