@@ -8,7 +8,8 @@ node-step for each N and map and its ratio to the baseline measured in the same
 binary (default: one 6x6 LU solve), then the steel-wire time-to-solution table
 (wall time, ratio to the explicit scheme, accuracy), then the modal-synthesis
 real-time factors (bench/synth_bench: seconds of sound per CPU second, CPU time
-per mode-step and its ratio to the same count of 2x2 rotations).
+per mode-step and its ratio to the same count of 2x2 rotations), then the
+real-time factor of the nonlinear piano string (string_audio_bench).
 
     python3 bench/report.py build/bench/results/*.json
     python3 bench/report.py --format markdown --commit abc123 FILE.json
@@ -30,6 +31,7 @@ STEP_RE = re.compile(
 WIRE_RE = re.compile(r"^BM_SteelWire/(?P<scheme>[A-Za-z0-9_]+)")
 SYNTH_RE = re.compile(
     r"^BM_(?P<kind>ModalSynth|Baseline_Rotation2x2)/modes:(?P<modes>\d+)/os:(?P<os>\d+)$")
+AUDIO_RE = re.compile(r"^BM_StringAudio/(?P<scheme>[A-Za-z0-9_]+)/N:(?P<n>\d+)")
 FAMILY_TITLE = {
     "Explicit": "explicit scheme",
     "Implicit": "implicit variational scheme",
@@ -125,8 +127,16 @@ def main() -> int:
     tables: dict[str, dict[int, dict[str, dict]]] = defaultdict(lambda: defaultdict(dict))
     wire: dict[str, dict] = {}
     synth: dict[tuple[int, int], dict[str, dict]] = defaultdict(dict)
+    audio: dict[str, dict[int, dict]] = defaultdict(dict)
     errors: list[str] = []
     for name, r in recs.items():
+        a = AUDIO_RE.match(name)
+        if a:
+            if "error" in r:
+                errors.append(f"{name}: {r['error']}")
+            else:
+                audio[a["scheme"]][int(a["n"])] = r
+            continue
         sm = SYNTH_RE.match(name)
         if sm or name == "BM_ModalSynthPianoC4":
             if "error" in r:
@@ -150,8 +160,9 @@ def main() -> int:
             errors.append(f"{name}: {r['error']}")
             continue
         tables[m["family"]][int(m["n"])][m["map"]] = r
-    if not tables and not wire and not synth:
-        print("report.py: no BM_*Step, BM_SteelWire or BM_ModalSynth results in the input",
+    if not tables and not wire and not synth and not audio:
+        print("report.py: no BM_*Step, BM_SteelWire, BM_ModalSynth or BM_StringAudio results "
+              "in the input",
               file=sys.stderr)
         for e in errors:
             print("  " + e, file=sys.stderr)
@@ -187,6 +198,9 @@ def main() -> int:
     if synth:
         print()
         print_synth_table(synth, md)
+    if audio:
+        print()
+        print_audio_table(audio, base_ns, ratio_name, md)
     for e in errors:
         print("ERROR " + e, file=sys.stderr)
     return 1 if errors else 0
@@ -217,6 +231,47 @@ def print_wire_table(wire: dict[str, dict], md: bool) -> None:
             print(f"{cells[0]:<16} {cells[1]:>10} {cells[2]:>9} {cells[3]:>10} {cells[4]:>10} {cells[5]:>9}")
     note = ("rel. error = max over 1/44100 s samples of the mid-wire transverse displacement error "
             "vs the explicit scheme at 1/4 of its stable dt, over the peak displacement")
+    print(("\n" + note) if md else note)
+
+
+def print_audio_table(audio: dict[str, dict[int, dict]], base_ns, ratio_name: str,
+                      md: bool) -> None:
+    title = "nonlinear piano C4 string (strike) at 44.1 kHz: real-time factor"
+    print(f"**{title}**\n" if md else title)
+    hdr = ["scheme", "N", "dt [us]", "steps/sample", "wall us/sample", "real-time factor",
+           "CPU us/sample", "RTF (CPU)"]
+    if base_ns is not None:
+        hdr.append(f"step {ratio_name}")
+    if md:
+        print("| " + " | ".join(hdr) + " |")
+        print("|---|" + "|".join("---:" for _ in hdr[1:]) + "|")
+    else:
+        print(f"{'scheme':<16} {'N':>5} {'dt [us]':>8} {'steps/smp':>9} {'wall us':>10} {'RTF':>9}"
+              f" {'CPU us':>10} {'RTF(CPU)':>9}"
+              + (f" {'step ' + ratio_name:>12}" if base_ns is not None else ""))
+    for scheme in ("energy_momentum", "implicit"):
+        for n in sorted(audio.get(scheme, {})):
+            r = audio[scheme][n]
+            ns = r["real_time"] * TO_NS[r.get("time_unit", "ns")]
+            cpu = cpu_ns(r)
+            sps = r.get("steps_per_sample", 1)
+            sample_ns = 1e9 / 44100
+            cells = [scheme, f"{n}", f"{1e6 * r.get('dt', 0):.3f}", f"{int(sps)}", f"{ns / 1e3:.1f}",
+                     f"{r.get('real_time_factor', float('nan')):.3g}", f"{cpu / 1e3:.1f}",
+                     f"{sample_ns / cpu:.3g}"]
+            if base_ns is not None:
+                cells.append(f"{cpu / sps / base_ns:.0f}")
+            if md:
+                print("| " + " | ".join(cells) + " |")
+            else:
+                print(f"{cells[0]:<16} {cells[1]:>5} {cells[2]:>8} {cells[3]:>9} {cells[4]:>10} "
+                      f"{cells[5]:>9} {cells[6]:>10} {cells[7]:>9}"
+                      + (f" {cells[8]:>12}" if base_ns is not None else ""))
+    note = ("real-time factor = seconds of sound per second of wall time (> 1: faster than real "
+            "time; RTF (CPU) the same per CPU second, less sensitive to a loaded machine); the "
+            "implicit scheme runs at 16 steps per sample, below its stability limit "
+            "2 sqrt(rho J2 / T) = 1.56 us on this string; step " + ratio_name + " = CPU time per "
+            "step over the baseline's")
     print(("\n" + note) if md else note)
 
 
