@@ -85,7 +85,7 @@ wav_ok "$D/def/sound.wav"
 "$CMAKE" -DFILE="$D/def/synth.json" -DSAMPLES=44100 -DCHANNELS=1 -DSTRIKE=ON -P "$CS" || fail "synth.json check"
 grep -Eq '^liebeam: [0-9]+ modes \(262\.[0-9]+ to .* Hz, [0-9]+ below Nyquist\), strike, 44100 samples x 1 channel' "$D/stderr" \
   || fail "end report: $(cat "$D/stderr")"
-grep -q '^liebeam: note: with 50 elements the highest partials' "$D/stderr" || fail "no discretisation note: $(cat "$D/stderr")"
+grep -q '^liebeam: note: with 200 elements the highest partials' "$D/stderr" || fail "no discretisation note: $(cat "$D/stderr")"
 # The example as printed; two pickups, pcm24, a pluck; --json equal to the file; --quiet silent.
 run 0 "$L" example piano-c4
 cp "$D/stdout" "$D/c4.toml"

@@ -113,15 +113,20 @@ struct SimulateArgs {
 };
 
 /// Reads a subcommand's config: the file, or the built-in example
-/// `default_example` when none is given, with the --set overrides; applies
-/// --out. Returns kExitOk, or kExitBadInput after printing the error.
+/// `default_example` when none is given (with `default_sets` applied before
+/// the user's), with the --set overrides; applies --out. Returns kExitOk, or
+/// kExitBadInput after printing the error.
 int read_config(const SimulateArgs& args, const char* default_example, liebeam::ConfigUse use,
-                liebeam::SimulationConfig* cfg, std::string* source) {
+                liebeam::SimulationConfig* cfg, std::string* source,
+                const std::vector<std::string>& default_sets = {}) {
   try {
     if (args.config.empty()) {
-      *source = std::string(default_example) + " (built-in)";
-      *cfg = liebeam::parse_config(liebeam::example_config(default_example), *source, args.sets,
-                                   use);
+      *source = std::string(default_example) + " (built-in";
+      for (const std::string& s : default_sets) *source += ", " + s;
+      *source += ")";
+      std::vector<std::string> sets = default_sets;
+      sets.insert(sets.end(), args.sets.begin(), args.sets.end());
+      *cfg = liebeam::parse_config(liebeam::example_config(default_example), *source, sets, use);
     } else {
       *source = args.config;
       *cfg = liebeam::load_config(args.config, args.sets, use);
@@ -483,8 +488,12 @@ int modes(const SimulateArgs& args, int count) {
   return kExitOk;
 }
 
-/// The built-in default of `liebeam synth` with no config.
+/// The built-in default of `liebeam synth` with no config: piano-c4 on a
+/// finer mesh than its nonlinear run affords (its partials are the discrete
+/// string's: at 25 elements only the lowest two are within 1 %, at 200 the
+/// lowest ten within 0.2 %; the modes take well under a second).
 constexpr const char* kDefaultSynthExample = "piano-c4";
+const std::vector<std::string> kDefaultSynthSets = {"string.elements=200"};
 
 /// liebeam synth: modal synthesis (synthesis.hpp) of the [string] config's
 /// linearised string with its [excitation], [losses] and [audio]; writes
@@ -494,7 +503,8 @@ int synth(const SimulateArgs& args) {
   namespace fs = std::filesystem;
   liebeam::SimulationConfig cfg;
   std::string source;
-  if (const int rc = read_config(args, kDefaultSynthExample, liebeam::ConfigUse::kSynth, &cfg, &source))
+  if (const int rc = read_config(args, kDefaultSynthExample, liebeam::ConfigUse::kSynth, &cfg,
+                                 &source, kDefaultSynthSets))
     return rc;
   const liebeam::AudioOptions& audio = *cfg.audio;
   const liebeam::Excitation& excitation = *cfg.excitation;
@@ -670,7 +680,7 @@ int run_cli(int argc, char** argv) {
   SimulateArgs synth_args;
   CLI::App* syn = app.add_subcommand(
       "synth", "Modal synthesis of a [string] config's excitation to a WAV file (no CONFIG: the "
-               "built-in " + std::string(kDefaultSynthExample) + " example)");
+               "built-in " + std::string(kDefaultSynthExample) + " example at string.elements=200)");
   syn->add_option("config", synth_args.config, "TOML config file");
   syn->add_option("--set", synth_args.sets,
                   "Override a config key: key.path=value (a TOML value; bare words are "
