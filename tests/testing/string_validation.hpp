@@ -17,11 +17,14 @@
 namespace liebeam::testing {
 
 /// The energy–momentum solve's scaled residual (3.10) stalls near 1e-12 on
-/// the first steps at millimetre amplitudes (README "Known limitation: the
-/// solver tolerance"; measured 1.06e-12 at step 0 for A = 2 mm, N = 20):
-/// the runs at finite amplitude stop at this tolerance. Their energy error
-/// does not depend on it (the same from 3e-12 to 1e-10; see the long test).
-inline constexpr double kNonlinearTolerance = 1e-11;
+/// the first steps at millimetre amplitudes, higher for larger N and A, and
+/// not at a fixed floor (README "Known limitation: the solver tolerance").
+/// Measured: step 0 at A = 2 mm, 1.06e-12 (N = 20) and 1.2e-11 (N = 100);
+/// N = 100 at 5e-11: 7 mm fails at step 311 (7.1e-11); at 1e-10: 5 mm fails
+/// at step 645 (2.25e-10). The runs at finite amplitude stop at this
+/// tolerance (everything here converges with it). Their energy error does
+/// not depend on it (the same from 3e-12 to 1e-10 at N = 20, 2 and 5 mm).
+inline double nonlinear_tolerance(int elements) { return elements <= 50 ? 1e-11 : 5e-11; }
 
 /// Kirchhoff–Carrier shift of partial j when partials 1..count all have peak
 /// amplitude A (REFERENCES.md "Nonlinear string"): its own
@@ -82,7 +85,7 @@ inline ModeOneRun run_mode_one(const TestString& s, double dt, double A, double 
                                bool axial_fit = false, bool energy = false,
                                const Damping& damping = {}) {
   StringRunOptions o;
-  o.tolerance = kNonlinearTolerance;
+  o.tolerance = nonlinear_tolerance(s.elements());
   o.dt = dt;
   o.steps = std::lround(periods / (s.transverse[0].frequency_hz * dt));
   o.amplitudes = {A};
@@ -182,7 +185,7 @@ struct PhantomSum {
 inline PhantomSum measure_phantom_sum(const TestString& s, double dt, double A, double periods) {
   StringRunOptions o;
   o.dt = dt;
-  o.tolerance = kNonlinearTolerance;
+  o.tolerance = nonlinear_tolerance(s.elements());
   o.steps = std::lround(periods / (s.transverse[0].frequency_hz * dt));
   o.amplitudes = {A, A};
   o.transverse_node = (3 * s.elements()) / 20;
