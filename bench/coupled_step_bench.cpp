@@ -9,10 +9,10 @@
 /// these schemes exist for). One benchmark iteration is one time step;
 /// items_processed = steps × nodes, so items_per_second is node-steps per
 /// second, comparable with BM_ExplicitStep. Counter `newton_max_iters` is the
-/// mean solver (Levenberg–Marquardt) iteration count per step. The
-/// energy–momentum rows run at tolerance 1e-11: at this Δt its scaled
-/// residual stalls at 2e-13 … 2e-12 (growing with N) above the default 1e-13
-/// (README, "Energy–momentum", known limitation).
+/// mean solver (Levenberg–Marquardt) iteration count per step. Both schemes
+/// run at the default tolerance 1e-13 (at this Δt the energy–momentum
+/// residual stalls at 2e-13 … 2e-12, growing with N; those steps are accepted
+/// by its round-off test (3.14)).
 ///
 /// bench/report.py prints one table per scheme, as ratios to the baseline
 /// (bench_common.hpp) measured in the same binary.
@@ -31,7 +31,6 @@ void BM_CoupledStep(benchmark::State& state, Scheme scheme, RetractionKind map) 
   options.scheme = scheme;
   options.map = map;
   options.dt = 10 * liebeam::stable_time_step(model);
-  if (scheme == Scheme::kEnergyMomentum) options.tolerance = 1e-11;
 
   std::unique_ptr<liebeam::Integrator> integrator;
   try {

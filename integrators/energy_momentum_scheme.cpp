@@ -21,6 +21,8 @@ namespace {
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 /// Threshold factor of the removable-singularity branches (header: κ).
 constexpr double kKappa = 64;
+/// Factor of the round-off acceptance (3.14) (header: κ_r).
+constexpr double kNoiseFactor = 4;
 
 using Jet12 = ceres::Jet<double, 12>;
 using Jet6 = ceres::Jet<double, 6>;
@@ -214,6 +216,26 @@ Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T
   return twist<T>(Vector3T<T>(M.cast<T>() + s.cross(F.cast<T>())), F.cast<T>());
 }
 
+/// (3.13) driven pin: ζ_v with t(ζ_ω, ζ_v) = d: Cayley (I − ω^/2) d, exp J(ω)⁻¹ d.
+template <typename Map, typename T>
+Vector3T<T> translation_inverse(const Vector3T<T>& w, const Vector3& d) {
+  const Vector3T<T> dt = d.cast<T>();
+  if constexpr (std::is_same_v<Map, CayleyMap>) {
+    return dt - w.cross(dt) / T(2);
+  } else {
+    return ExpMap::J_inv<T>(w) * dt;
+  }
+}
+
+/// (3.13) driven pin: X(ζ) r_v = R_τᵀ((s − t) × R_τ r_v), the rotational rows
+/// of Ad_τᵀ (s × F, F) for the reaction F = R_τ r_v (τ = τ(ζ) = (R_τ, t), s of (3.9)).
+template <typename Map, typename T>
+Vector3T<T> pin_arm_times(const Vector6T<T>& zeta, const Vector3T<T>& rv) {
+  const Se3T<T> tau = Map::tau(zeta);
+  const Vector3T<T> arm = load_arm<Map, T>(zeta) - tau.r;
+  return tau.R.transpose() * Vector3T<T>(arm.cross(Vector3T<T>(tau.R * rv)));
+}
+
 }  // namespace
 
 template <typename Map>
@@ -253,8 +275,16 @@ class EnergyMomentumScheme final : public Integrator {
   const std::vector<Vector6>& twists() const override { return xi_; }
   Diagnostics diagnostics() const override;
 
+  /// (3.10) and the round-off test (3.14) at increments `zeta` for the step
+  /// from the current state (for tests; the state is left unchanged).
+  EnergyMomentumAcceptance acceptance_at(const std::vector<Vector6>& zeta);
+  /// The increments ζ of the last accepted step.
+  const std::vector<Vector6>& last_increments() const { return zeta_prev_; }
+
  private:
   StepStatus do_step() override;
+  /// Loads averaged over [t, t + Δt] and the driven ends' targets at t + Δt.
+  void prepare_step();
 
   /// Node and element terms of (3.4) at ζ = zeta_, with Jacobians if asked.
   struct Terms {
@@ -265,20 +295,36 @@ class EnergyMomentumScheme final : public Integrator {
     std::vector<Vector6> load_bar;     ///< f̄_a
     std::vector<Vector12> force;       ///< (F_a, F_b) per element
     std::vector<double> magnitude;     ///< Σ_terms ‖k ⊙ term‖ per node, (3.10)
+    /// Driven pin a (3.13): its rows are pin_left·(rows of (3.4)), the
+    /// reaction eliminated; pin_extra = ∂(pin_left r_a)/∂ζ_a at fixed r_a.
+    std::vector<Matrix6> pin_left, pin_extra;
     double delta_energy = 0;           ///< Σ_e Φ_e(ρ) − Φ_e(0)
     double dissipation = 0;            ///< ΔD of (3.11)–(3.12)
   };
   void evaluate(bool jacobians, Terms* t) const;
-  /// r_a = node + element contributions.
+  /// r_a = node + element contributions (all six rows of (3.4)).
+  Vector6 raw_residual(const Terms& t, int a) const;
+  /// The rows of node a that are equations (masked; a driven pin's reduced, (3.13)).
   Vector6 residual(const Terms& t, int a) const;
   /// max_a ‖k ⊙ r_a‖ / magnitude_a and its node; (3.10).
   std::pair<double, int> scaled_residual(const Terms& t) const;
   /// Rows of node a that are equations (6, 3 for pinned, 0 for clamped).
   Vector6 row_mask(int a) const;
+  /// The Jacobian of node a's rows (residual()) in ζ_b, b = a−1, a, a+1.
+  Matrix6 row_jacobian(const Terms& t, int a, int b) const;
+  /// (3.14): every node's residual within the round-off of its own
+  /// evaluation (Jacobian evaluation at zeta_ into noise_).
+  bool within_noise();
+  bool driven_pin(int a) const { return motion_[a] && discretisation().support(a) == Support::kPinned; }
+  /// (ω, v(ω)) of driven pin a: τ(ζ) lands on its target position.
+  Vector6 driven_twist(int a, const Vector3& w) const {
+    return twist<double>(w, translation_inverse<Map, double>(w, drive_d_[a]));
+  }
 
   class NodeCost;
   class Prepare;
   class Stop;
+  class DrivenPin;
 
   /// Relative pose h_e = g_a⁻¹ g_b from the rotations and the displacements:
   /// Δr = (r0_b − r0_a) + (u_b − u_a), so that its rounding does not grow
@@ -298,11 +344,18 @@ class EnergyMomentumScheme final : public Integrator {
   std::vector<ElementFrame> frames_;
   std::vector<Vector6> load_now_, load_mean_;
   Vector6 k_scale_ = Vector6::Ones();  ///< 𝕁^{−½}
-  Terms terms_, check_;
+  Terms terms_, check_, noise_;
+  std::vector<Vector6> ulp_;           ///< (3.14): one rounding of the state per node
   std::vector<Vector6> weight_;        ///< Ceres row weights, fixed per solve
   double potential_ = 0, work_ = 0, dissipated_ = 0;
   double mass_damping_ = 0;            ///< c of (3.12)
   long history_ = 0;                   ///< previous increments available (0, 1, 2)
+  /// Driven ends (3.13): the motion of node a (null if none), its initial
+  /// pose g₀, its target g(t_{j+1}); a driven pin's d = (R^j)ᵀ(r(t_{j+1}) − r^j).
+  std::vector<const EndMotion*> motion_;
+  std::vector<Se3> motion_origin_, drive_target_;
+  std::vector<Vector3> drive_d_;
+  double driver_work_ = 0;
 
   std::unique_ptr<Prepare> prepare_;
   std::unique_ptr<ceres::Problem> problem_;
@@ -349,18 +402,8 @@ class EnergyMomentumScheme<Map>::NodeCost final : public ceres::CostFunction {
     for (int b = lo_; b <= hi_; ++b) {
       double* jb = jacobians[b - lo_];
       if (!jb) continue;
-      Matrix6 J = Matrix6::Zero();
-      if (b == a_) {
-        J = t.node_jac[a_];
-        if (a_ > 0) J += t.elem_jac[a_ - 1].template block<6, 6>(6, 6);
-        if (a_ < static_cast<int>(t.elem.size())) J += t.elem_jac[a_].template block<6, 6>(0, 0);
-      } else if (b == a_ - 1) {
-        J = t.elem_jac[a_ - 1].template block<6, 6>(6, 0);
-      } else {
-        J = t.elem_jac[a_].template block<6, 6>(0, 6);
-      }
       Eigen::Map<RowMajor6> jm(jb);
-      jm = w.asDiagonal() * J;
+      jm = w.asDiagonal() * s_->row_jacobian(t, a_, b);
     }
     return true;
   }
@@ -375,16 +418,73 @@ template <typename Map>
 class EnergyMomentumScheme<Map>::Stop final : public ceres::IterationCallback {
  public:
   explicit Stop(EnergyMomentumScheme* s) : s_(s) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& it) override {
+    if (it.iteration == 0) previous_ = std::numeric_limits<double>::infinity();
     s_->evaluate(false, &s_->check_);
     last_ = s_->scaled_residual(s_->check_);
-    return last_.first <= s_->options().tolerance ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
-                                                  : ceres::SOLVER_CONTINUE;
+    const bool stalled = it.iteration > 0 && !(last_.first < 0.1 * previous_);
+    previous_ = last_.first;
+    if (last_.first <= s_->options().tolerance) return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    // (3.14), tried only once Newton has stopped gaining a factor 10.
+    if (stalled && s_->within_noise()) return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    return ceres::SOLVER_CONTINUE;
   }
   std::pair<double, int> last_{0, -1};
 
  private:
   EnergyMomentumScheme* s_;
+  double previous_ = std::numeric_limits<double>::infinity();
+};
+
+/// (3.13) driven pin: ζ = (ω, v(ω)) with t(ζ) = d (the node lands on its
+/// target position); tangent ω, Ceres chains the rows' ζ-Jacobian with
+/// [I; ∂v/∂ω].
+template <typename Map>
+class EnergyMomentumScheme<Map>::DrivenPin final : public ceres::Manifold {
+ public:
+  DrivenPin(const EnergyMomentumScheme* s, int a) : s_(s), a_(a) {}
+  int AmbientSize() const override { return 6; }
+  int TangentSize() const override { return 3; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    Eigen::Map<Vector6> out(x_plus_delta);
+    out = s_->driven_twist(a_, Vector3(Eigen::Map<const Vector3>(x) + Eigen::Map<const Vector3>(delta)));
+    return true;
+  }
+  bool PlusJacobian(const double* x, double* jacobian) const override {
+    using Jet3 = ceres::Jet<double, 3>;
+    Vector3T<Jet3> w;
+    for (int i = 0; i < 3; ++i) w[i] = Jet3(x[i], i);
+    const Vector3T<Jet3> v = translation_inverse<Map, Jet3>(w, s_->drive_d_[a_]);
+    Eigen::Map<Eigen::Matrix<double, 6, 3, Eigen::RowMajor>> J(jacobian);
+    J.topRows<3>().setIdentity();
+    for (int i = 0; i < 3; ++i) J.row(3 + i) = v[i].v.transpose();
+    return true;
+  }
+  bool RightMultiplyByPlusJacobian(const double* x, const int num_rows, const double* ambient_matrix,
+                                   double* tangent_matrix) const override {
+    Eigen::Matrix<double, 6, 3, Eigen::RowMajor> J;
+    PlusJacobian(x, J.data());
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    Eigen::Map<const RowMajor> A(ambient_matrix, num_rows, 6);
+    Eigen::Map<RowMajor> T(tangent_matrix, num_rows, 3);
+    T = A * J;
+    return true;
+  }
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    Eigen::Map<Vector3> out(y_minus_x);
+    out = Eigen::Map<const Vector3>(y) - Eigen::Map<const Vector3>(x);
+    return true;
+  }
+  bool MinusJacobian(const double*, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> J(jacobian);
+    J.setZero();
+    J.leftCols<3>().setIdentity();
+    return true;
+  }
+
+ private:
+  const EnergyMomentumScheme* s_;
+  int a_;
 };
 
 template <typename Map>
@@ -404,9 +504,22 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   g_ = initial_poses(d.model(), initial.poses);
   xi_ = initial.twists(g_);
   mu_.resize(n);
+  motion_.assign(n, nullptr);
+  motion_origin_ = drive_target_ = g_;
+  drive_d_.assign(n, Vector3::Zero());
   for (int a = 0; a < n; ++a) {
     if (d.support(a) == Support::kClamped) xi_[a].setZero();
     if (d.support(a) == Support::kPinned) xi_[a].tail<3>().setZero();
+    // (3.13): a driven end starts at g(0) with the driver's mean velocity
+    // over the first step (as the explicit scheme; a pin's rotation stays free).
+    if ((motion_[a] = d.model().motion(a)) != nullptr) {
+      g_[a] = motion_[a]->pose(motion_origin_[a], 0.0);
+      const Se3 next = motion_[a]->pose(motion_origin_[a], options.dt);
+      if (d.support(a) == Support::kClamped)
+        xi_[a] = Map::tau_inv(Se3(g_[a].inverse() * next)) / options.dt;
+      else
+        xi_[a].tail<3>() = g_[a].R.transpose() * (next.r - g_[a].r) / options.dt;
+    }
     mu_[a] = d.node_length(a) * d.inertia().cwiseProduct(xi_[a]);
   }
   g_next_ = g_;
@@ -416,6 +529,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   zeta_.assign(n, Vector6::Zero());
   zeta_prev_ = zeta_prev2_ = zeta_;
   weight_.assign(n, Vector6::Zero());
+  ulp_.assign(n, Vector6::Zero());
   k_scale_ = d.inertia().cwiseSqrt().cwiseInverse();
   mass_damping_ = d.model().damping.mass_proportional;
   frames_.resize(d.elements());
@@ -427,7 +541,9 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   load_now_.assign(n, Vector6::Zero());
   load_mean_.assign(n, Vector6::Zero());
   for (int a = 0; a < n; ++a) load_now_[a] = d.spatial_load(a, 0.0);
-  for (Terms* t : {&terms_, &check_}) {
+  for (Terms* t : {&terms_, &check_, &noise_}) {
+    t->pin_left.assign(n, Matrix6::Identity());
+    t->pin_extra.assign(n, Matrix6::Zero());
     t->node.assign(n, Vector6::Zero());
     t->node_jac.assign(n, Matrix6::Zero());
     t->elem.assign(d.elements(), Vector12::Zero());
@@ -455,8 +571,12 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
     double* x = zeta_[a].data();
     if (!problem_->HasParameterBlock(x)) continue;
     if (d.support(a) == Support::kClamped) problem_->SetParameterBlockConstant(x);
-    if (d.support(a) == Support::kPinned)
-      problem_->SetManifold(x, new ceres::SubsetManifold(6, {3, 4, 5}));
+    if (d.support(a) == Support::kPinned) {
+      if (motion_[a])
+        problem_->SetManifold(x, new DrivenPin(this, a));
+      else
+        problem_->SetManifold(x, new ceres::SubsetManifold(6, {3, 4, 5}));
+    }
   }
   stop_ = std::make_unique<Stop>(this);
   ceres::Solver::Options& so = solver_options_;
@@ -578,14 +698,104 @@ void EnergyMomentumScheme<Map>::evaluate(bool jacobians, Terms* t) const {
     t->magnitude[e] += term_magnitude(e, t->force[e].template head<6>());
     t->magnitude[e + 1] += term_magnitude(e + 1, t->force[e].template tail<6>());
   }
+  // (3.13) driven pins: the reaction F = (2/Δt) R_τ r_v is eliminated from
+  // the rotational rows, r_ω − X r_v = 0 with X r_v = R_τᵀ((s − t) × R_τ r_v).
+  for (int a = 0; a < n; ++a) {
+    if (!driven_pin(a)) continue;
+    const Vector6 r = raw_residual(*t, a);
+    Matrix6 L = Matrix6::Identity();
+    for (int i = 0; i < 3; ++i)
+      L.template block<3, 1>(0, 3 + i) = -pin_arm_times<Map, double>(zeta_[a], Vector3(Vector3::Unit(i)));
+    L.template bottomRows<3>().setZero();
+    t->pin_left[a] = L;
+    if (jacobians) {
+      Vector6T<Jet6> z;
+      for (int i = 0; i < 6; ++i) z[i] = Jet6(zeta_[a][i], i);
+      const Vector3T<Jet6> y = pin_arm_times<Map, Jet6>(z, Vector3(r.tail<3>()).cast<Jet6>());
+      t->pin_extra[a].setZero();
+      for (int i = 0; i < 3; ++i) t->pin_extra[a].row(i) = -y[i].v.transpose();
+    }
+    // (3.10) for these rows: the translational terms times the arm |s − t|.
+    const double m = d.node_length(a);
+    const Vector6 M = m * d.inertia();
+    const double ks = k_scale_.head<3>().maxCoeff() / std::sqrt(m);
+    double terms = (M / dt).cwiseProduct(zeta_[a]).tail<3>().norm() + mu_[a].tail<3>().norm() +
+                   0.5 * dt * t->load_bar[a].template tail<3>().norm();
+    if (a > 0) terms += 0.5 * dt * t->force[a - 1].template tail<3>().norm();
+    if (a < d.elements()) terms += 0.5 * dt * t->force[a].template segment<3>(3).norm();
+    const Vector3 arm = load_arm<Map, double>(zeta_[a]) - Map::tau(zeta_[a]).r;
+    t->magnitude[a] += ks * arm.norm() * terms;
+  }
+}
+
+template <typename Map>
+Vector6 EnergyMomentumScheme<Map>::raw_residual(const Terms& t, int a) const {
+  Vector6 r = t.node[a];
+  if (a > 0) r += t.elem[a - 1].template tail<6>();
+  if (a < static_cast<int>(t.elem.size())) r += t.elem[a].template head<6>();
+  return r;
 }
 
 template <typename Map>
 Vector6 EnergyMomentumScheme<Map>::residual(const Terms& t, int a) const {
-  Vector6 r = t.node[a];
-  if (a > 0) r += t.elem[a - 1].template tail<6>();
-  if (a < static_cast<int>(t.elem.size())) r += t.elem[a].template head<6>();
+  const Vector6 r = raw_residual(t, a);
+  if (driven_pin(a)) return Vector6(t.pin_left[a] * r).cwiseProduct(row_mask(a));
   return r.cwiseProduct(row_mask(a));
+}
+
+template <typename Map>
+Matrix6 EnergyMomentumScheme<Map>::row_jacobian(const Terms& t, int a, int b) const {
+  Matrix6 J = Matrix6::Zero();
+  if (b == a) {
+    J = t.node_jac[a];
+    if (a > 0) J += t.elem_jac[a - 1].template block<6, 6>(6, 6);
+    if (a < static_cast<int>(t.elem.size())) J += t.elem_jac[a].template block<6, 6>(0, 0);
+  } else if (b == a - 1) {
+    J = t.elem_jac[a - 1].template block<6, 6>(6, 0);
+  } else {
+    J = t.elem_jac[a].template block<6, 6>(0, 6);
+  }
+  if (driven_pin(a)) {
+    J = t.pin_left[a] * J;
+    if (b == a) J += t.pin_extra[a];
+  }
+  return J;
+}
+
+template <typename Map>
+bool EnergyMomentumScheme<Map>::within_noise() {
+  const Discretisation& d = discretisation();
+  const int n = d.nodes(), N = d.elements();
+  evaluate(true, &noise_);
+  double max_mag = 0;
+  for (double m : noise_.magnitude) max_mag = std::max(max_mag, m);
+  // ulp_b: one rounding of ζ_b, ε(|ζ_b,i| + |ζ_b|), plus that of the relative
+  // poses it acts through, ε(ℓ + |h.r|) in the W-norm (rounding h is a
+  // perturbation of ζ_b of that size, see ν under (3.8)).
+  for (int b = 0; b < n; ++b) {
+    double ell = 0, hr = 0;
+    for (int e : {b - 1, b})
+      if (e >= 0 && e < N) {
+        ell = std::max(ell, frames_[e].ell);
+        hr = std::max(hr, frames_[e].h.r.norm());
+      }
+    const double pose = kEps * (ell + hr);
+    ulp_[b] = kEps * (zeta_[b].cwiseAbs().array() + zeta_[b].norm()).matrix();
+    ulp_[b].head<3>().array() += pose / ell;
+    ulp_[b].tail<3>().array() += pose;
+  }
+  for (int a = 0; a < n; ++a) {
+    if (d.support(a) == Support::kClamped) continue;
+    Vector6 change = Vector6::Zero();
+    for (int b = std::max(0, a - 1); b <= std::min(N, a + 1); ++b)
+      change += row_jacobian(noise_, a, b).cwiseAbs() * ulp_[b];
+    const Vector6 ks = (k_scale_ / std::sqrt(d.node_length(a))).cwiseProduct(row_mask(a));
+    const double noise = ks.cwiseProduct(change).norm();
+    const double s = std::max(noise_.magnitude[a], 0.1 * max_mag);
+    const double r = ks.cwiseProduct(residual(noise_, a)).norm();
+    if (!(r <= options().tolerance * s + kNoiseFactor * noise)) return false;
+  }
+  return true;
 }
 
 template <typename Map>
@@ -621,9 +831,7 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
   const double dt = options().dt;
   const double t = time();
   StepStatus status;
-  // Loads averaged over the step.
-  if (d.has_loads())
-    for (int a = 0; a < n; ++a) load_mean_[a] = 0.5 * (load_now_[a] + d.spatial_load(a, t + dt));
+  prepare_step();
   // Initial guess: linear extrapolation of the increments.
   for (int a = 0; a < n; ++a) {
     if (history_ >= 2)
@@ -632,7 +840,16 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
       zeta_[a] = zeta_prev_[a];
     else
       zeta_[a] = dt * (mu_[a].cwiseQuotient(d.node_length(a) * d.inertia()));
-    zeta_[a] = zeta_[a].cwiseProduct(row_mask(a));
+    if (!motion_[a]) {
+      zeta_[a] = zeta_[a].cwiseProduct(row_mask(a));
+    } else if (d.support(a) == Support::kClamped) {
+      // (3.13): a driven clamp's increment is known (a constant block).
+      const Se3& target = drive_target_[a];
+      zeta_[a] = Map::tau_inv(Se3(g_[a].R.transpose() * target.R,
+                                  g_[a].R.transpose() * ((target.r - r0_[a]) - u_[a])));
+    } else {
+      zeta_[a] = driven_twist(a, Vector3(zeta_[a].head<3>()));  // on DrivenPin's manifold
+    }
   }
   evaluate(false, &check_);
   auto [worst, worst_node] = scaled_residual(check_);
@@ -661,7 +878,10 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
   status.max_iterations = iterations;
   status.max_residual = worst;
   status.worst_node = worst_node;
-  if (!(worst <= options().tolerance)) {
+  // (3.14): above the tolerance, accepted only at the round-off floor of the
+  // residual's own evaluation, and only after at least one Newton iteration.
+  const bool at_floor = !(worst <= options().tolerance) && iterations > 0 && within_noise();
+  if (!(worst <= options().tolerance) && !at_floor) {
     std::ostringstream os;
     os.precision(3);
     os << "energy-momentum solve: node " << worst_node << " relative residual " << worst
@@ -691,6 +911,24 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
     if (a < n - 1) p -= dt * check_.force[a].template head<6>();
     mu_next_[a] = coadjoint<double>(step, p).cwiseProduct(row_mask(a));
     work_ += check_.load_bar[a].dot(zeta_[a]);
+    if (motion_[a]) {
+      // (3.13): μ from (3.3); the node lands on its target exactly; the
+      // driver's work ΔK_a + (F̄_a − f̄_a)·ζ_a + ΔD_a.
+      const Vector6 M = d.node_length(a) * d.inertia();
+      mu_next_[a] = 2 * M.cwiseProduct(zeta_[a]) / dt - mu_[a];
+      if (d.support(a) == Support::kClamped)
+        g_next_[a] = drive_target_[a];
+      else
+        g_next_[a].r = drive_target_[a].r;
+      u_[a] = drive_target_[a].r - r0_[a];
+      Vector6 F = Vector6::Zero();
+      if (a > 0) F += check_.force[a - 1].template tail<6>();
+      if (a < n - 1) F += check_.force[a].template head<6>();
+      driver_work_ += 0.5 * (mu_next_[a].dot(mu_next_[a].cwiseQuotient(M)) -
+                             mu_[a].dot(mu_[a].cwiseQuotient(M))) +
+                      (F - check_.load_bar[a]).dot(zeta_[a]) +
+                      mass_damping_ / dt * zeta_[a].dot(M.cwiseProduct(zeta_[a]));
+    }
   }
   dissipated_ += check_.dissipation;
   std::swap(g_, g_next_);
@@ -712,6 +950,38 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
 }
 
 template <typename Map>
+void EnergyMomentumScheme<Map>::prepare_step() {
+  const Discretisation& d = discretisation();
+  const int n = d.nodes();
+  const double t = time(), dt = options().dt;
+  // Loads averaged over the step.
+  if (d.has_loads())
+    for (int a = 0; a < n; ++a) load_mean_[a] = 0.5 * (load_now_[a] + d.spatial_load(a, t + dt));
+  for (int a = 0; a < n; ++a) {
+    if (!motion_[a]) continue;
+    drive_target_[a] = motion_[a]->pose(motion_origin_[a], t + dt);
+    drive_d_[a] = g_[a].R.transpose() * ((drive_target_[a].r - r0_[a]) - u_[a]);
+  }
+}
+
+template <typename Map>
+EnergyMomentumAcceptance EnergyMomentumScheme<Map>::acceptance_at(const std::vector<Vector6>& zeta) {
+  const int n = discretisation().nodes();
+  if (static_cast<int>(zeta.size()) != n)
+    throw std::invalid_argument("energy_momentum_acceptance: " + std::to_string(zeta.size()) +
+                                " increments for " + std::to_string(n) + " nodes");
+  prepare_step();
+  const std::vector<Vector6> saved = zeta_;
+  for (int a = 0; a < n; ++a) zeta_[a] = zeta[a];  // in place: Ceres holds these addresses
+  evaluate(false, &check_);
+  EnergyMomentumAcceptance out;
+  std::tie(out.scaled_residual, out.worst_node) = scaled_residual(check_);
+  out.within_noise = within_noise();
+  for (int a = 0; a < n; ++a) zeta_[a] = saved[a];
+  return out;
+}
+
+template <typename Map>
 Diagnostics EnergyMomentumScheme<Map>::diagnostics() const {
   const Discretisation& d = discretisation();
   Diagnostics out;
@@ -721,7 +991,7 @@ Diagnostics EnergyMomentumScheme<Map>::diagnostics() const {
     K += 0.5 * mu_[a].dot(mu_[a].cwiseQuotient(d.node_length(a) * d.inertia()));
   out.kinetic = K;
   out.potential = potential_;
-  out.external_work = work_;
+  out.external_work = work_ + driver_work_;
   out.dissipated = dissipated_;
   out.momentum = spatial_momentum(g_, mu_);
   return out;
@@ -738,13 +1008,27 @@ template EnergyMomentumElement energy_momentum_element<ExpMap>(const Discretisat
 template Vector6 energy_momentum_load<CayleyMap>(const Se3&, const Vector6&, const Vector6&);
 template Vector6 energy_momentum_load<ExpMap>(const Se3&, const Vector6&, const Vector6&);
 
+namespace {
+template <typename F>
+auto with_scheme(Integrator& integrator, F&& f) {
+  if (auto* s = dynamic_cast<EnergyMomentumScheme<CayleyMap>*>(&integrator)) return f(*s);
+  if (auto* s = dynamic_cast<EnergyMomentumScheme<ExpMap>*>(&integrator)) return f(*s);
+  throw std::invalid_argument("not an energy-momentum integrator");
+}
+}  // namespace
+
+EnergyMomentumAcceptance energy_momentum_acceptance(Integrator& integrator,
+                                                    const std::vector<Vector6>& zeta) {
+  return with_scheme(integrator, [&](auto& s) { return s.acceptance_at(zeta); });
+}
+
+std::vector<Vector6> energy_momentum_increments(Integrator& integrator) {
+  return with_scheme(integrator, [](auto& s) { return s.last_increments(); });
+}
+
 std::unique_ptr<Integrator> make_energy_momentum_scheme(Discretisation disc,
                                                         const InitialConditions& initial,
                                                         const IntegratorOptions& options) {
-  const BeamModel& model = disc.model();
-  if (model.start_motion || model.end_motion)
-    throw std::invalid_argument(
-        "scheme \"energy-momentum\" does not support prescribed motion yet");
   return with_retraction(options.map, [&](auto m) -> std::unique_ptr<Integrator> {
     using Map = decltype(m);
     return std::make_unique<EnergyMomentumScheme<Map>>(std::move(disc), initial, options);

@@ -88,6 +88,22 @@
 /// Supports: a pinned node keeps ζ_v = 0, μ_v = 0 and only the rotational rows
 /// of (3.4); a clamped node has ζ = 0 and no rows.
 ///
+/// Driven ends (EndMotion, g(t) = pose(g₀, t); node a, target g(t_{j+1})):
+/// <pre>
+///   clamp:  ζ_a = τ⁻¹((g_a^j)⁻¹ g(t_{j+1})) known, no rows
+///   pin:    ζ_a = (ω, v(ω)) with t(ζ_a) = d = (R_a^j)ᵀ(r(t_{j+1}) − r_a^j)
+///           (Cayley v = (I − ω^/2)d, exp v = J(ω)⁻¹d), reaction a point force
+///           f̄_R = (s × F, F) as in (3.9); eliminating F = (2/Δt) R_τ r_v from
+///           (3.4) leaves the three rows  r_ω − R_τᵀ((s − t) × R_τ r_v) = 0
+///   both:   μ_a^{j+1} = 2 M_a ζ_a/Δt − μ_a^j   (3.3),
+///           W_R = ΔK_a + (F̄_a − f̄_a)·ζ_a + ΔD_a   (= f̄_R·ζ_a = F·t for a pin)   (3.13)
+/// </pre>
+/// W_R is the reaction's work over the step (part of
+/// Diagnostics::external_work); with the identity under (3.3) at every other
+/// node and Σ F̄·ζ = ΔV, K + V + D − W stays constant to solver tolerance.
+/// The node starts at g(0) with the driver's mean velocity over the first
+/// step and lands on g(t_{j+1}) exactly (a pin on its position).
+///
 /// Solver: one ceres::Problem, built once (a cost per node, parameter blocks
 /// ζ_{a−1}, ζ_a, ζ_{a+1}); the element terms are evaluated once per
 /// evaluation point in an EvaluationCallback, with Jacobians by automatic
@@ -99,8 +115,27 @@
 /// </pre>
 /// the terms being those of (3.4) that cancel (M ζ/Δt, μ^j, each element's
 /// ½Δt F̄ — its rotational rows counted with the r × F products inside them,
-/// |r| ~ ℓ + |h.r|, which set their rounding — and ½Δt f̄). Initial guess: the previous increments extrapolated
+/// |r| ~ ℓ + |h.r|, which set their rounding — and ½Δt f̄; a node whose terms
+/// are below 1/10 of the largest node's is measured against that tenth).
+/// Initial guess: the previous increments extrapolated
 /// linearly (ζ^j ≈ 2ζ^{j−1} − ζ^{j−2}), Δt M⁻¹μ at the first step.
+///
+/// Round-off acceptance. (3.10) does not see the rounding of the stresses:
+/// λ = ℂ(η − η⁰) is formed from strains of size |η| that round at ε|η|, so
+/// on stiff steps (small strain changes, large ℂΔt) the residual stalls at
+/// ~1e-12 of the terms. Once Newton has stalled (an iteration gains less
+/// than 10×), and after at least one iteration, a step above the tolerance
+/// is accepted only if at every node
+/// <pre>
+///   ‖𝕁^{−½} r_a‖ ≤ tolerance · s_a + κ_r ‖𝕁^{−½} Σ_b |∂r_a/∂ζ_b| u_b‖,   κ_r = 4,
+///   u_b = ε(|ζ_b,i| + ‖ζ_b‖) + ε(ℓ + |h.r|)(1/ℓ, 1/ℓ, 1/ℓ, 1, 1, 1)              (3.14)
+/// </pre>
+/// (s_a the denominator of (3.10), Jacobians evaluated at the point): the
+/// residual is within a few times what one rounding of the state (ζ_b, and
+/// the relative poses h, whose rounding acts like a perturbation of ζ of size
+/// ν, see (3.8)) changes it by — the iterate is exact to a few ulps, and no
+/// further iteration can be told from noise. A genuinely unconverged step
+/// (residual ≫ that floor) still fails.
 ///
 /// State: rotations R_a and displacements u_a = r_a − r_a(0) (positions
 /// r = r(0) + u; h from Δr = Δr(0) + Δu), so that the rounding of the update
@@ -118,6 +153,7 @@
 /// J = Σ_a Ad*_{(g_a)⁻¹} μ_a (all at the same time, not staggered).
 
 #include <memory>
+#include <vector>
 
 #include "liebeam/integrator.hpp"
 
@@ -146,9 +182,25 @@ Vector6 energy_momentum_load(const Se3& g, const Vector6& spatial_load, const Ve
 
 /// Builds the scheme for options.map (called by make_integrator, which has
 /// validated the model and the options). Throws std::invalid_argument for
-/// prescribed end motion (not supported yet) and bad initial conditions.
+/// bad initial conditions.
 std::unique_ptr<Integrator> make_energy_momentum_scheme(Discretisation disc,
                                                         const InitialConditions& initial,
                                                         const IntegratorOptions& options);
+
+/// The stopping tests at given increments (for tests of (3.14)).
+struct EnergyMomentumAcceptance {
+  double scaled_residual = 0;  ///< (3.10)
+  int worst_node = -1;
+  bool within_noise = false;   ///< (3.14) holds
+};
+
+/// (3.10) and (3.14) at increments ζ (one per node) for the step from the
+/// current state of `integrator`, which is left unchanged. Throws
+/// std::invalid_argument if it is not an energy–momentum integrator or the
+/// count is wrong.
+EnergyMomentumAcceptance energy_momentum_acceptance(Integrator& integrator,
+                                                    const std::vector<Vector6>& zeta);
+/// The increments ζ of the last accepted step (same throws).
+std::vector<Vector6> energy_momentum_increments(Integrator& integrator);
 
 }  // namespace liebeam

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -75,13 +76,13 @@ INSTANTIATE_TEST_SUITE_P(Examples, FlyingSpaghetti,
 // The same benchmarks with the energy–momentum scheme at a step far above
 // the explicit scheme's limit: after the loads stop, K + V and the momentum
 // map are constant to solver tolerance and round-off (not merely bounded).
-// Solver tolerance 1e-12: at this Δt the scaled residual (3.10) of the first
-// steps from rest stalls near 6e-13, above the default 1e-13 (README,
-// "Energy–momentum"); the energy is conserved to 2e-14 all the same.
+// Default solver tolerance 1e-13: at this Δt the scaled residual (3.10) of
+// the first steps from rest stalls near 6e-13, and those steps are accepted
+// by the round-off test (3.14) of energy_momentum_scheme.hpp.
 TEST_P(FlyingSpaghetti, EnergyMomentumSchemeConservesEnergyToTolerance) {
   const SimulationConfig c = parse_config(
       example_config(GetParam()), "<em>",
-      {"integrator.scheme=\"energy-momentum\"", "integrator.dt=0.05", "integrator.tolerance=1e-12"});
+      {"integrator.scheme=\"energy-momentum\"", "integrator.dt=0.05", "integrator.tolerance=1e-13"});
   ASSERT_GT(c.integrator.dt, 5 * stable_time_step(c.model));
   auto integrator = make_integrator(c.model, c.initial, c.integrator);
   while (integrator->time() < 2.6 - 1e-9) integrator->step();
@@ -90,7 +91,7 @@ TEST_P(FlyingSpaghetti, EnergyMomentumSchemeConservesEnergyToTolerance) {
   const double e0 = d0.kinetic + d0.potential;
   // Through the forced phase K + V − W is conserved as well (dead loads,
   // work f̄·ζ = F·Δr exact).
-  EXPECT_LT(std::abs(d0.total()), 1e-10 * e0);
+  EXPECT_LT(std::abs(d0.total()), 1e-13 * e0);
   double max_dj = 0, max_de = 0;
   while (integrator->time() < 8) {
     integrator->step();
@@ -98,8 +99,11 @@ TEST_P(FlyingSpaghetti, EnergyMomentumSchemeConservesEnergyToTolerance) {
     max_dj = std::max(max_dj, (d.momentum - d0.momentum).norm());
     max_de = std::max(max_de, std::abs(d.kinetic + d.potential - e0));
   }
+  std::cout << "[ em       ] " << GetParam() << ": forced |K+V−W|/(K+V) " << std::abs(d0.total()) / e0
+            << ", free |Δ(K+V)|/(K+V) " << max_de / e0 << ", |ΔJ|/|J| " << max_dj / d0.momentum.norm()
+            << "\n";
   EXPECT_LT(max_dj, 1e-12 * d0.momentum.norm()) << max_dj;
-  EXPECT_LT(max_de, 1e-11 * e0) << max_de / e0;
+  EXPECT_LT(max_de, 1e-13 * e0) << max_de / e0;
 }
 
 // The planar case stays in its plane: z = 0 and rotations about z only.

@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "integrators/energy_momentum_scheme.hpp"
+#include "liebeam/config.hpp"
 #include "liebeam/integrator.hpp"
 #include "testing/beams.hpp"
 #include "testing/random.hpp"
@@ -222,25 +223,11 @@ TEST_P(EnergyMomentum, UniformVelocityIsAnExactRigidTranslation) {
   EXPECT_LT(integrator->diagnostics().potential, 1e-20);
 }
 
-// Prescribed motion (not supported yet) is refused by name; a solve that
-// cannot converge in the allowed iterations is reported with its numbers.
-TEST_P(EnergyMomentum, RefusesMotionAndReportsFailures) {
+// A solve that cannot converge in the allowed iterations is reported with
+// its numbers: the round-off acceptance (3.14) does not pass a step that one
+// Newton iteration left far from its solution.
+TEST_P(EnergyMomentum, ReportsFailures) {
   auto beam = random_curved_beam(3, 4);
-  BeamModel moved = beam.model;
-  moved.start = Support::kClamped;
-  moved.start_motion = EndMotion{};
-  moved.start_motion->displacement = Vector3(0, 0, 1e-3);
-  EXPECT_THROW(
-      {
-        try {
-          make_integrator(moved, beam.initial, options(1e-3));
-        } catch (const std::invalid_argument& e) {
-          EXPECT_STREQ(e.what(), "scheme \"energy-momentum\" does not support prescribed motion yet");
-          throw;
-        }
-      },
-      std::invalid_argument);
-
   IntegratorOptions o = options(2e-2);
   o.max_iterations = 1;
   auto integrator = make_integrator(beam.model, beam.initial, o);
@@ -253,6 +240,35 @@ TEST_P(EnergyMomentum, RefusesMotionAndReportsFailures) {
     EXPECT_NE(std::string(f.what()).find("relative residual"), std::string::npos) << f.what();
     EXPECT_NE(std::string(f.what()).find("after 1 iterations"), std::string::npos) << f.what();
   }
+}
+
+// The round-off acceptance (3.14) on the stiff first step of the flying
+// spaghetti from rest at Δt = 0.05 s (where (3.10) stalls near 6e-13): the
+// step is accepted at tolerance 1e-13, its increments pass (3.14), and the
+// same increments perturbed by 1e-9 of their size at one node are rejected by
+// both tests.
+TEST_P(EnergyMomentum, RoundOffAcceptanceRejectsPerturbedIncrements) {
+  const SimulationConfig c =
+      parse_config(example_config("flying-spaghetti-3d"), "<em>",
+                   {"integrator.scheme=\"energy-momentum\"", "integrator.dt=0.05",
+                    "integrator.tolerance=1e-13", std::string("integrator.map=\"") + to_string(GetParam()) + "\""});
+  auto solved = make_integrator(c.model, c.initial, c.integrator);
+  const StepStatus status = solved->step();
+  const std::vector<Vector6> zeta = energy_momentum_increments(*solved);
+  auto fresh = make_integrator(c.model, c.initial, c.integrator);
+  const EnergyMomentumAcceptance at = energy_momentum_acceptance(*fresh, zeta);
+  std::vector<Vector6> off = zeta;
+  const int a = static_cast<int>(zeta.size()) / 2;
+  off[a] += 1e-9 * zeta[a].norm() * Vector6::Ones();
+  const EnergyMomentumAcceptance bad = energy_momentum_acceptance(*fresh, off);
+  std::cout << "[ noise    ] " << to_string(GetParam()) << ": step residual " << status.max_residual
+            << " (" << status.max_iterations << " iterations); at the solution " << at.scaled_residual
+            << " within noise " << at.within_noise << "; perturbed " << bad.scaled_residual
+            << " within noise " << bad.within_noise << "\n";
+  EXPECT_TRUE(at.scaled_residual <= c.integrator.tolerance || at.within_noise);
+  EXPECT_FALSE(bad.within_noise);
+  EXPECT_GT(bad.scaled_residual, 100 * c.integrator.tolerance);
+  EXPECT_THROW(energy_momentum_acceptance(*fresh, std::vector<Vector6>(3)), std::invalid_argument);
 }
 
 /// What a steel-wire run measured.
