@@ -46,6 +46,16 @@ Vector6T<T> adjoint_action(const Se3T<T>& g, const Vector6T<T>& xi) {
   return twist<T>(Rw, Vector3T<T>(g.R * xi.template tail<3>() + g.r.cross(Rw)));
 }
 
+/// σ(x) = 0 for x ≤ 1, 1 for x ≥ 2, 3u² − 2u³ (u = x − 1) between: the C¹
+/// switch of the removable-singularity branches of (3.6) and (3.8).
+template <typename T>
+T smooth_switch(const T& x) {
+  if (value(x) >= 2) return T(1);
+  if (value(x) <= 1) return T(0);
+  const T u = x - T(1);
+  return u * u * (T(3) - T(2) * u);
+}
+
 /// Per element and step: what depends on g^j only.
 struct ElementFrame {
   Se3 h, h_inv;           ///< h = (g_a^j)⁻¹ g_b^j
@@ -94,6 +104,8 @@ struct ElementTerms {
 template <typename Map, typename T>
 [[gnu::flatten]] void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T<T>& zb,
                     ElementTerms<T>* out, bool want_B) {
+  using std::abs;  // ceres::abs, ceres::sqrt for Jets by ADL
+  using std::sqrt;
   const Se3T<T> h = f.h.cast<T>();
   const Se3T<T> h_inv = f.h_inv.cast<T>();
   const T ell(f.ell);
@@ -128,9 +140,13 @@ template <typename Map, typename T>
   const T c = energy_new - T(f.energy_old) - grad_rho;
   const double c_noise = kKappa * (kEps * (abs_value(energy_new) + std::abs(f.energy_old)) +
                                    dual_norm(grad) * nu);
+  // Blended in over c_noise < |c| < 2 c_noise (smoothstep σ), not switched:
+  // a hard switch makes the force jump by c_noise/|ρ|_W where an element's c
+  // crosses the threshold, and Newton stalled on that jump (4.6e-12, a beam
+  // thrown against a clamp).
   if (abs_value(c) > c_noise) {
     const Vector6T<T> Wrho = f.W6.cast<T>().cwiseProduct(rho);
-    grad += (c / rho.dot(Wrho)) * Wrho;
+    grad += (smooth_switch(T(abs(c) / c_noise)) * c / rho.dot(Wrho)) * Wrho;
   }
   // (3.11): Kelvin–Voigt stress λ̄_v = diag(τ)ℂ ρ/(ℓΔt) joins ∇̄Φ_e, so that
   // F̄ = Bᵀ(∇̄Φ_e + λ̄_v) and its work is λ̄_v·Bz = λ̄_v·ρ ≥ 0.
@@ -169,7 +185,8 @@ template <typename Map, typename T>
       }
   }
   // (3.8) with its removable singularity at ρ − D̃z → 0 (|Qz| → 0).
-  // Dropped when below the rounding ν of ρ itself.
+  // Dropped when below the rounding ν of ρ itself, blended in up to 2κν (as
+  // c above: no jump of the force).
   if (w_norm(defect) > kKappa * nu) {
     // Qz = Q(0, d) = (−k, d − Ad_{h⁻¹}k),  k = G⁻¹ Ad_{h⁻¹}ᵀ W₆ d.
     const Vector6T<T> W6 = f.W6.cast<T>();
@@ -178,14 +195,15 @@ template <typename Map, typename T>
     const Vector6T<T> ua = -k, ub = d - adjoint_action<T>(h_inv, k);
     const Vector6T<T> Wua = W6.cwiseProduct(ua), Wub = W6.cwiseProduct(ub);
     const T den = Wua.dot(ua) + Wub.dot(ub);
-    const T coef = defect.dot(grad) / den;
+    const T blend = smooth_switch(T(sqrt(T(defect.dot(Vector6T<T>(W6.cwiseProduct(defect))))) / (kKappa * nu)));
+    const T coef = blend * defect.dot(grad) / den;
     out->force_a += coef * Wua;
     out->force_b += coef * Wub;
     if (want_B) {
       for (int i = 0; i < 6; ++i)
         for (int j = 0; j < 6; ++j) {
-          out->B(i, j) += value(defect[i]) * value(Wua[j]) / value(den);
-          out->B(i, 6 + j) += value(defect[i]) * value(Wub[j]) / value(den);
+          out->B(i, j) += value(blend) * value(defect[i]) * value(Wua[j]) / value(den);
+          out->B(i, 6 + j) += value(blend) * value(defect[i]) * value(Wub[j]) / value(den);
         }
     }
   }

@@ -49,12 +49,19 @@
 /// Removable singularities. ν = ε(ℓ + |h.r| + |ζ_a|_W + |ζ_b|_W) is the absolute
 /// rounding of ρ in the W-norm (pose products round at ε times their
 /// translations); κ = 64:
-///   - (3.6): if |c| ≤ κ(ε(|Φ_e(ρ)| + |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν) the correction
-///     is dropped. The energy error this leaves is |c|, below the rounding of
-///     ΔΦ itself, so ∇̄Φ·ρ = ΔΦ still holds to round-off. (Physically c = O(|ρ|³).)
-///   - (3.8): if |ρ − D̃z|_W ≤ κν (this covers |Qz| → 0, since ρ − D̃z
-///     vanishes on S) B = D̃. The error in Bz = ρ is then below the rounding
-///     of ρ. B S = 0 holds in both branches.
+///   - (3.6): with c₀ = κ(ε(|Φ_e(ρ)| + |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν) the correction
+///     is multiplied by σ(|c|/c₀), σ = 0 below 1, 1 above 2, 3u² − 2u³
+///     (u = |c|/c₀ − 1) between. The energy error this leaves is (1 − σ)|c|
+///     ≤ 2c₀, at the rounding of ΔΦ itself, so ∇̄Φ·ρ = ΔΦ still holds to
+///     round-off. (Physically c = O(|ρ|³).)
+///   - (3.8): likewise the rank-one term is multiplied by σ(|ρ − D̃z|_W/(κν))
+///     (this covers |Qz| → 0, since ρ − D̃z vanishes on S; below, B = D̃).
+///     The error in Bz = ρ is then at the rounding of ρ. B S = 0 holds for
+///     any σ.
+///   σ is C¹, so the equations stay continuous in ζ: with a hard switch the
+///   force jumped by c₀/|ρ|_W where an element's c crossed c₀ during a run,
+///   and Newton stalled on the jump (4.6e-12 > tolerance, a beam thrown
+///   against a clamp, spaghetti constants, Δt = 1e-3 s).
 ///
 /// Loads (spatial moment M and force F at node a, averaged over the step
 /// ½(L(t_j) + L(t_{j+1})); dead loads and gravity are of this kind):

@@ -271,6 +271,27 @@ TEST_P(EnergyMomentum, RoundOffAcceptanceRejectsPerturbedIncrements) {
   EXPECT_THROW(energy_momentum_acceptance(*fresh, std::vector<Vector6>(3)), std::invalid_argument);
 }
 
+// A beam thrown against its clamp (spaghetti constants, Δt = 1e-3 s): during
+// the run elements' c of (3.6) cross the removable-singularity threshold
+// (element 4 at step 354 sits at 0.99999 of it). With a hard switch Newton
+// stalled there at 4.6e-12; with the C¹ blend every step converges at the
+// default tolerance, and K + V stays at its initial value to within the
+// tolerance per step (600 steps × 1e-13).
+TEST_P(EnergyMomentum, ThrownAgainstAClampConvergesEveryStep) {
+  BeamModel m;
+  m.reference = ReferenceShape::straight(Vector3::Zero(), Vector3::UnitX(), 10, 8);
+  m.properties = testing::spaghetti_properties();
+  m.start = Support::kClamped;
+  InitialConditions ic;
+  ic.velocity = Vector3(0, 2, 1);
+  auto integrator = make_integrator(m, ic, options(1e-3));
+  const auto out = run_steps(*integrator, 600);
+  ASSERT_FALSE(out.result.failed) << out.result.failure;
+  std::cout << "[ thrown   ] " << to_string(GetParam()) << ": energy " << out.monitor.max_rel_error()
+            << ", iterations/step " << out.result.iterations_per_step() << "\n";
+  EXPECT_LT(out.monitor.max_rel_error(), 600 * 1e-13);
+}
+
 /// What a steel-wire run measured.
 struct WireRun {
   RunResult result;
