@@ -1903,6 +1903,7 @@ format = "pcm24"              # normalised to -1 dBFS (the scale is in the json)
 
 [integrator]
 scheme = "energy-momentum"
+tolerance = 1e-9              # the solve stalls at 1e-11 … 3e-10 here (README, solver tolerance)
 )toml";
 
 constexpr const char* kPitchGlide = R"toml(# liebeam example: pitch-glide (`liebeam simulate`: the nonlinear string)
@@ -1945,6 +1946,7 @@ file = "glide.wav"
 
 [integrator]
 scheme = "energy-momentum"
+tolerance = 1e-9              # the solve stalls at 1e-11 … 3e-10 here (README, solver tolerance)
 )toml";
 
 constexpr Example kExamples[] = {
