@@ -1910,10 +1910,11 @@ constexpr const char* kPitchGlide = R"toml(# liebeam example: pitch-glide (`lieb
 #
 # A slack steel string (0.254 mm, 0.65 m, 20 N: f1 ~ 172 Hz, EA/T ~ 507)
 # released from a 5 mm pluck at 0.3 L. The Kirchhoff-Carrier tension
-# modulation raises the pitch by about (3/32)(EA/T)(pi A/L)^2 (1 - 2T/(3EA)),
-# a few per cent at A = 5 mm, and the pitch falls back as the vibration
-# decays (README "Sound"; compare `liebeam synth`, which is linear: no glide).
-#   liebeam simulate pitch-glide.toml && tools/plot.py spectrogram out
+# modulation raises the pitch by about (3/32)(EA/T)(pi A/L)^2 (1 - 2T/(3EA))
+# for a mode of amplitude A: here about 30 cents 0.1 s after the release,
+# falling back as the vibration decays (README "Sound"; `liebeam synth` is
+# linear: no glide). About 100 s here.
+#   liebeam simulate pitch-glide.toml && tools/plot.py pitch out
 
 [string]
 length = 0.65

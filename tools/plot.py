@@ -5,6 +5,7 @@
     tools/plot.py spectrum    DIR   # DIR/*.wav (+ modes)  -> DIR/spectrum.png
     tools/plot.py spectrogram DIR   # DIR/*.wav            -> DIR/spectrogram.png
     tools/plot.py shapes      DIR   # DIR/trajectory.csv   -> DIR/shapes.png
+    tools/plot.py pitch       DIR   # DIR/*.wav            -> DIR/pitch.png (fundamental over time)
     tools/plot.py all         DIR   # every plot whose input is in DIR
 
 Options: --wav FILE (default: the only/first *.wav in DIR), --channel K,
@@ -14,7 +15,10 @@ transverse frequencies are marked on the spectrum), --fmax HZ, --count N
 
 Energy: relative error (total(t) - total(0)) / max(kinetic + potential), the
 quantity of summary.json. Spectrum: |FFT| in dB of the Hann-windowed channel,
-normalised to its peak. WAV files are read here (float32 or 16/24/32-bit PCM)
+normalised to its peak. Pitch: the fundamental tracked frame by frame
+(Hann window, quadratic interpolation of the log-magnitude peak near --f0,
+default the strongest peak below 1 kHz), in cents relative to its last frame.
+WAV files are read here (float32 or 16/24/32-bit PCM)
 without scipy.
 """
 
@@ -201,8 +205,47 @@ def plot_shapes(args):
     return dst
 
 
+def plot_pitch(args):
+    wav = find_wav(args)
+    rate, x = read_wav(wav)
+    s = x[:, min(args.channel, x.shape[1] - 1)]
+    frame = 8192 if len(s) >= 4 * 8192 else max(256, 2 ** int(np.log2(max(len(s) // 4, 256))))
+    hop = frame // 4
+    if len(s) < 2 * frame:
+        fail(f"{wav}: too short for a pitch track ({len(s)} samples)")
+    f = np.fft.rfftfreq(frame, 1.0 / rate)
+    win = np.hanning(frame)
+    f0 = args.f0
+    if not f0:
+        spec = np.abs(np.fft.rfft(s[:frame] * win))
+        band = (f > 20) & (f < 1000)
+        f0 = f[band][np.argmax(spec[band])]
+    times, freqs = [], []
+    for start in range(0, len(s) - frame, hop):
+        spec = np.log(np.abs(np.fft.rfft(s[start:start + frame] * win)) + 1e-300)
+        lo, hi = np.searchsorted(f, 0.85 * f0), np.searchsorted(f, 1.15 * f0)
+        k = lo + int(np.argmax(spec[lo:hi]))
+        a, b, c = spec[k - 1], spec[k], spec[k + 1]
+        delta = 0.5 * (a - c) / (a - 2 * b + c)
+        times.append((start + frame / 2) / rate)
+        freqs.append((k + delta) * rate / frame)
+    freqs = np.array(freqs)
+    cents = 1200 * np.log2(freqs / freqs[-1])
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(times, cents, lw=1.2)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"cents re {freqs[-1]:.2f} Hz")
+    ax.set_title("pitch of the fundamental")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    dst = out_path(args, "pitch.png")
+    fig.savefig(dst, dpi=110)
+    return dst
+
+
 PLOTS = {"energy": plot_energy, "spectrum": plot_spectrum,
-         "spectrogram": plot_spectrogram, "shapes": plot_shapes}
+         "spectrogram": plot_spectrogram, "shapes": plot_shapes,
+         "pitch": plot_pitch}
 
 
 def main():
@@ -213,6 +256,7 @@ def main():
     p.add_argument("--channel", type=int, default=0)
     p.add_argument("--modes")
     p.add_argument("--fmax", type=float)
+    p.add_argument("--f0", type=float, help="pitch: approximate fundamental [Hz]")
     p.add_argument("--count", type=int, default=6)
     p.add_argument("--component", choices=["y", "z"], default="y")
     p.add_argument("--out")
@@ -228,7 +272,7 @@ def main():
             if os.path.exists(os.path.join(args.dir, needs)):
                 done.append(PLOTS[name](args))
         if have_wav:
-            done += [plot_spectrum(args), plot_spectrogram(args)]
+            done += [plot_spectrum(args), plot_spectrogram(args), plot_pitch(args)]
         if not done:
             fail(f"nothing to plot in {args.dir}")
     else:
