@@ -97,6 +97,9 @@ struct ElementTerms {
   Vector6T<T> rho, gradient;
   T energy_new;
   T dissipation = T(0);  ///< λ̄_v·ρ, (3.11)
+  /// (3.14): rounding of force_a, force_b from the rank-one term of (3.8),
+  /// |δ(ρ − D̃z)·∇̄Φ| |WQz|/(Qz·WQz) per component, δ(ρ − D̃z) ~ ν.
+  Vector6 rounding_a = Vector6::Zero(), rounding_b = Vector6::Zero();
   Eigen::Matrix<double, 6, 12> B;  ///< only when requested (double)
 };
 
@@ -197,6 +200,14 @@ template <typename Map, typename T>
     const T den = Wua.dot(ua) + Wub.dot(ub);
     const T blend = smooth_switch(T(sqrt(T(defect.dot(Vector6T<T>(W6.cwiseProduct(defect))))) / (kKappa * nu)));
     const T coef = blend * defect.dot(grad) / den;
+    // (3.14): ρ and D̃z are O(|z|), their difference O(|z||Qz|), so the
+    // defect carries their absolute rounding ν, amplified by |∇̄Φ|/|Qz|²_W
+    // (a prestress: |∇̄Φ| ≈ T however small the motion).
+    const double coef_rounding = value(blend) * nu * dual_norm(grad) / value(den);
+    for (int i = 0; i < 6; ++i) {
+      out->rounding_a[i] = coef_rounding * abs_value(Wua[i]);
+      out->rounding_b[i] = coef_rounding * abs_value(Wub[i]);
+    }
     out->force_a += coef * Wua;
     out->force_b += coef * Wub;
     if (want_B) {
@@ -316,6 +327,7 @@ class EnergyMomentumScheme final : public Integrator {
     std::vector<Matrix12> elem_jac;
     std::vector<Vector6> load_bar;     ///< f̄_a
     std::vector<Vector12> force;       ///< (F_a, F_b) per element
+    std::vector<Vector12> rounding;    ///< ½Δt (rounding_a, rounding_b) per element, (3.14)
     std::vector<double> magnitude;     ///< Σ_terms ‖k ⊙ term‖ per node, (3.10)
     /// Driven pin a (3.13): its rows are pin_left·(rows of (3.4)), the
     /// reaction eliminated; pin_extra = ∂(pin_left r_a)/∂ζ_a at fixed r_a.
@@ -572,6 +584,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
     t->elem_jac.assign(d.elements(), Matrix12::Zero());
     t->load_bar.assign(n, Vector6::Zero());
     t->force.assign(d.elements(), Vector12::Zero());
+    t->rounding.assign(d.elements(), Vector12::Zero());
     t->magnitude.assign(n, 0.0);
   }
 
@@ -697,6 +710,7 @@ void EnergyMomentumScheme<Map>::evaluate(bool jacobians, Terms* t) const {
         t->force[e][6 + i] = out.force_b[i].a;
       }
       t->delta_energy += out.energy_new.a - f.energy_old;
+      t->rounding[e] << 0.5 * dt * out.rounding_a, 0.5 * dt * out.rounding_b;
       t->dissipation += out.dissipation.a;
     } else {
       ElementTerms<double> out;
@@ -706,6 +720,7 @@ void EnergyMomentumScheme<Map>::evaluate(bool jacobians, Terms* t) const {
       t->force[e].template head<6>() = out.force_a;
       t->force[e].template tail<6>() = out.force_b;
       t->delta_energy += out.energy_new - f.energy_old;
+      t->rounding[e] << 0.5 * dt * out.rounding_a, 0.5 * dt * out.rounding_b;
       t->dissipation += out.dissipation;
     }
     // (3.10): an element's rows round at the size of the terms inside them:
@@ -812,7 +827,10 @@ bool EnergyMomentumScheme<Map>::within_noise() {
     for (int b = std::max(0, a - 1); b <= std::min(N, a + 1); ++b)
       change += row_jacobian(noise_, a, b).cwiseAbs() * ulp_[b];
     const Vector6 ks = (k_scale_ / std::sqrt(d.node_length(a))).cwiseProduct(row_mask(a));
-    const double noise = ks.cwiseProduct(change).norm();
+    Vector6 rounding = Vector6::Zero();
+    if (a > 0) rounding += noise_.rounding[a - 1].template tail<6>();
+    if (a < N) rounding += noise_.rounding[a].template head<6>();
+    const double noise = ks.cwiseProduct(change).norm() + ks.cwiseProduct(rounding).norm();
     const double s = std::max(noise_.magnitude[a], 0.1 * max_mag);
     const double r = ks.cwiseProduct(residual(noise_, a)).norm();
     if (!(r <= options().tolerance * s + kNoiseFactor * noise)) return false;
@@ -883,11 +901,17 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
     // guess). Not the per-node scales of (3.10): a node at rest has a scale
     // near 0, and weights spread over 10 orders of magnitude ruin the normal
     // equations (a beam at rest hit at one end did not converge at all).
+    // The global scale is (tolerance · largest term): the weighted rows are
+    // O(1) at convergence and every Jacobian column's norm is ≫ 1, which
+    // Ceres's Jacobi scaling 1/(1 + ‖column‖) needs to normalise it (header,
+    // Solver). With 1/largest term alone the piano string's torsion columns
+    // had norm ~1e-3, stayed unscaled, and the normal equations lost enough
+    // accuracy that Newton stalled at 1.1e-12 (1.4e-13 with this scale).
     double max_mag = 0;
     for (double m : check_.magnitude) max_mag = std::max(max_mag, m);
     for (int a = 0; a < n; ++a)
       weight_[a] = (k_scale_ / std::sqrt(d.node_length(a))).cwiseProduct(row_mask(a)) /
-                   (max_mag > 0 ? max_mag : 1.0);
+                   ((max_mag > 0 ? max_mag : 1.0) * options().tolerance);
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options_, problem_.get(), &summary);
     iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);

@@ -116,6 +116,11 @@
 /// evaluation point in an EvaluationCallback, with Jacobians by automatic
 /// differentiation (ceres::Jet, 12 derivatives per element). Levenberg–
 /// Marquardt with a huge trust region (Newton steps), SPARSE_NORMAL_CHOLESKY,
+/// rows weighted by 𝕁^{−½}/(m_a^{½} · tolerance · max_a s_a) (fixed per solve:
+/// O(1) at convergence, and every Jacobian column's norm ≫ 1 so that Ceres's
+/// Jacobi scaling 1/(1 + ‖column‖) normalises all of them; without the
+/// 1/tolerance the piano string's torsion columns had norm ~1e-3, stayed
+/// unscaled, and the normal equations limited Newton to 1.1e-12),
 /// stopping on the scaled residual
 /// <pre>
 ///   max_a ‖𝕁^{−½} r_a‖ / Σ_terms ‖𝕁^{−½} term‖ ≤ tolerance                     (3.10)
@@ -134,15 +139,26 @@
 /// than 10×), and after at least one iteration, a step above the tolerance
 /// is accepted only if at every node
 /// <pre>
-///   ‖𝕁^{−½} r_a‖ ≤ tolerance · s_a + κ_r ‖𝕁^{−½} Σ_b |∂r_a/∂ζ_b| u_b‖,   κ_r = 4,
+///   ‖𝕁^{−½} r_a‖ ≤ tolerance · s_a + κ_r (‖𝕁^{−½} Σ_b |∂r_a/∂ζ_b| u_b‖ + ‖𝕁^{−½} Σ_e q_e,a‖),   κ_r = 4,
 ///   u_b = ε(|ζ_b,i| + ‖ζ_b‖) + ε(ℓ + |h.r|)(1/ℓ, 1/ℓ, 1/ℓ, 1, 1, 1)              (3.14)
+///   q_e,a = ½Δt σ ν |∇̄Φ_e|_{W⁻¹} |W Qz|_a / (Qz·WQz)   (componentwise, node a's half of Qz)
 /// </pre>
 /// (s_a the denominator of (3.10), Jacobians evaluated at the point): the
 /// residual is within a few times what one rounding of the state (ζ_b, and
 /// the relative poses h, whose rounding acts like a perturbation of ζ of size
 /// ν, see (3.8)) changes it by — the iterate is exact to a few ulps, and no
-/// further iteration can be told from noise. A genuinely unconverged step
-/// (residual ≫ that floor) still fails.
+/// further iteration can be told from noise. The second term is the rounding
+/// the Jacobian cannot see: the rank-one term of (3.8) divides
+/// (ρ − D̃z)·∇̄Φ_e by Qz·WQz, and ρ − D̃z = O(|z||Qz|) is the difference of two
+/// O(|z|) quantities that each round at ν, so it carries an absolute error ν
+/// while ∂(ρ − D̃z)/∂z = O(|z|) is small. Times |∇̄Φ_e| this is a force error
+/// ν|∇̄Φ_e|/|Qz|_W, independent of the motion's size when the element is
+/// prestressed (|∇̄Φ_e| ≈ T). Piano C4 string (T = 670 N, 25 elements,
+/// Δt = 1/44100 s, mm motion): with a dense QR Newton step the residual stalls
+/// at 1.3e-13 … 1.6e-13 of s_a in the rotational rows (a moment error
+/// ~2.5e-11 N·m between elements' moments of 1.5e-2 N·m) where the Jacobian
+/// term alone predicts 1.7e-14; the q term gives 1e-13 … 1e-12 there.
+/// A genuinely unconverged step (residual ≫ that floor) still fails.
 ///
 /// State: rotations R_a and displacements u_a = r_a − r_a(0) (positions
 /// r = r(0) + u; h from Δr = Δr(0) + Δu), so that the rounding of the update

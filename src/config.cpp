@@ -1855,7 +1855,6 @@ format = "float"              # "float" | "pcm24"; peak normalised to -1 dBFS
 [integrator]
 scheme = "energy-momentum"    # stable at audio rates (the implicit scheme is not, README)
 map = "cayley"
-tolerance = 1e-9              # the solve stalls at 1e-11 … 3e-10 here (README, solver tolerance)
 
 [output]
 dir = "out"
