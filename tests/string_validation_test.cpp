@@ -200,8 +200,10 @@ TEST(StringValidation, TwoModesDriveTheAxialSumFrequency) {
 // energy is exact to 1e-12 of K + V (issue 4 §4; measured 1.2e-13). At
 // millimetre amplitudes it is not: each step's energy changes by ~1e-14 of
 // K + V (~70 ε), with a sign bias that accumulates over a quarter period
-// (4.2e-12 at 5 mm, 4.0e-12 at 2 mm) and returns (bounded over 17640 steps,
-// long test). It does not depend on the solver tolerance (3e-12 … 1e-10) nor
+// (7.2e-12 at 5 mm, 4.7e-12 at 2 mm at tolerance 1e-13, as at 1e-11 with the
+// same solver; 4.2e-12 and 4.0e-12 with the solver before the 1/tolerance row
+// weights and (3.14)'s rank-one rounding) and returns (bounded over 17640 steps,
+// long test). It does not depend on the solver tolerance (1e-13 … 1e-10) nor
 // on the removable-singularity threshold of (3.6) (κ = 64 or 8): it is the
 // residual's round-off floor, ~1e-12 of the cancelling terms, where the
 // solve stalls at these amplitudes (README "Known limitation: the solver

@@ -24,7 +24,13 @@ namespace liebeam::testing {
 /// at step 645 (2.25e-10). The runs at finite amplitude stop at this
 /// tolerance (everything here converges with it). Their energy error does
 /// not depend on it (the same from 3e-12 to 1e-10 at N = 20, 2 and 5 mm).
-inline double nonlinear_tolerance(int elements) { return elements <= 50 ? 1e-11 : 5e-11; }
+/// Since (3.14) counts the rounding of (3.8)'s rank-one term (the prestress
+/// over |Qz|), N = 20 (this file's fast runs) converges at the default 1e-13
+/// (the energy errors unchanged: 1.2e-13, 4.7e-12, 7.2e-12 at 0.5, 2, 5 mm);
+/// N = 50 … 200 (long runs) were not re-measured and keep their tolerance.
+inline double nonlinear_tolerance(int elements) {
+  return elements <= 20 ? 1e-13 : elements <= 50 ? 1e-11 : 5e-11;
+}
 
 /// Kirchhoff–Carrier shift of partial j when partials 1..count all have peak
 /// amplitude A (REFERENCES.md "Nonlinear string"): its own
