@@ -1855,6 +1855,7 @@ format = "float"              # "float" | "pcm24"; peak normalised to -1 dBFS
 [integrator]
 scheme = "energy-momentum"    # stable at audio rates (the implicit scheme is not, README)
 map = "cayley"
+tolerance = 1e-9              # 1e-13 holds for 0.3 s, then the solve stalls (2.2e-12 at 0.50 s; README, solver tolerance)
 
 [output]
 dir = "out"
