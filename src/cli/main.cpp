@@ -620,6 +620,22 @@ int example(const std::string& name, bool list) {
   return kExitOk;
 }
 
+/// The arguments every config-reading subcommand takes: CONFIG, --set,
+/// --out, --json (printing `json_file`) and --quiet (silencing `quiet_what`).
+void add_config_options(CLI::App* cmd, SimulateArgs* args, const std::string& json_file,
+                        const std::string& quiet_what) {
+  cmd->add_option("config", args->config, "TOML config file");
+  cmd->add_option("--set", args->sets,
+                  "Override a config key: key.path=value (a TOML value; bare words are "
+                  "strings). Repeatable.")
+      ->allow_extra_args(false)
+      ->type_name("KEY=VALUE");
+  cmd->add_option("--out", args->out, "Output directory (overrides output.dir)")
+      ->type_name("DIR");
+  cmd->add_flag("--json", args->json, "Print " + json_file + " to stdout");
+  cmd->add_flag("--quiet,-q", args->quiet, "No " + quiet_what + " on stderr");
+}
+
 int run_cli(int argc, char** argv) {
   CLI::App app{"liebeam: geometrically exact beams and strings on SE(3)", "liebeam"};
   app.set_version_flag("--version", std::string("liebeam ") + LIEBEAM_VERSION_STRING);
@@ -633,64 +649,28 @@ int run_cli(int argc, char** argv) {
   CLI::App* sim = app.add_subcommand("simulate", "Run a simulation (no CONFIG: the built-in " +
                                                      std::string(liebeam::kDefaultExample) +
                                                      " example)");
-  sim->add_option("config", sim_args.config, "TOML config file");
-  sim->add_option("--set", sim_args.sets,
-                  "Override a config key: key.path=value (a TOML value; bare words are "
-                  "strings). Repeatable.")
-      ->allow_extra_args(false)
-      ->type_name("KEY=VALUE");
-  sim->add_option("--out", sim_args.out, "Output directory (overrides output.dir)")
-      ->type_name("DIR");
-  sim->add_flag("--json", sim_args.json, "Print summary.json to stdout");
-  sim->add_flag("--quiet,-q", sim_args.quiet, "No progress and no end report on stderr");
+  add_config_options(sim, &sim_args, "summary.json", "progress and no end report");
 
   SimulateArgs static_args;
   CLI::App* stat = app.add_subcommand(
       "static", "Solve the static equilibrium under the config's loads, [static] options (no "
                 "CONFIG: the built-in " + std::string(kDefaultStaticExample) + " example)");
-  stat->add_option("config", static_args.config, "TOML config file");
-  stat->add_option("--set", static_args.sets,
-                   "Override a config key: key.path=value (a TOML value; bare words are "
-                   "strings). Repeatable.")
-      ->allow_extra_args(false)
-      ->type_name("KEY=VALUE");
-  stat->add_option("--out", static_args.out, "Output directory (overrides output.dir)")
-      ->type_name("DIR");
-  stat->add_flag("--json", static_args.json, "Print static.json to stdout");
-  stat->add_flag("--quiet,-q", static_args.quiet, "No end report on stderr");
+  add_config_options(stat, &static_args, "static.json", "end report");
 
   SimulateArgs modes_args;
   int modes_count = 20;
   CLI::App* mod = app.add_subcommand(
       "modes", "Linearised modes about the static equilibrium (no CONFIG: the built-in " +
                    std::string(kDefaultModesExample) + " example)");
-  mod->add_option("config", modes_args.config, "TOML config file");
+  add_config_options(mod, &modes_args, "modes.json", "table and no end report");
   mod->add_option("--count", modes_count, "Number of modes (lowest first; 0: all)")
       ->check(CLI::NonNegativeNumber)
       ->type_name("K");
-  mod->add_option("--set", modes_args.sets,
-                  "Override a config key: key.path=value (a TOML value; bare words are "
-                  "strings). Repeatable.")
-      ->allow_extra_args(false)
-      ->type_name("KEY=VALUE");
-  mod->add_option("--out", modes_args.out, "Output directory (overrides output.dir)")
-      ->type_name("DIR");
-  mod->add_flag("--json", modes_args.json, "Print modes.json to stdout");
-  mod->add_flag("--quiet,-q", modes_args.quiet, "No table and no end report on stderr");
   SimulateArgs synth_args;
   CLI::App* syn = app.add_subcommand(
       "synth", "Modal synthesis of a [string] config's excitation to a WAV file (no CONFIG: the "
                "built-in " + std::string(kDefaultSynthExample) + " example at string.elements=200)");
-  syn->add_option("config", synth_args.config, "TOML config file");
-  syn->add_option("--set", synth_args.sets,
-                  "Override a config key: key.path=value (a TOML value; bare words are "
-                  "strings). Repeatable.")
-      ->allow_extra_args(false)
-      ->type_name("KEY=VALUE");
-  syn->add_option("--out", synth_args.out, "Output directory (overrides output.dir)")
-      ->type_name("DIR");
-  syn->add_flag("--json", synth_args.json, "Print synth.json to stdout");
-  syn->add_flag("--quiet,-q", synth_args.quiet, "No end report on stderr");
+  add_config_options(syn, &synth_args, "synth.json", "end report");
   std::string example_name;
   bool list = false;
   CLI::App* ex = app.add_subcommand("example", "Print a built-in config (runnable as printed)");
