@@ -2,6 +2,7 @@
 // energy_momentum_scheme.hpp, solved per step by Ceres.
 
 #include "integrators/energy_momentum_scheme.hpp"
+#include "integrators/driven_pin.hpp"
 
 #include <ceres/ceres.h>
 #include <ceres/jet.h>
@@ -245,16 +246,7 @@ Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T
   return twist<T>(Vector3T<T>(M.cast<T>() + s.cross(F.cast<T>())), F.cast<T>());
 }
 
-/// (3.13) driven pin: ζ_v with t(ζ_ω, ζ_v) = d: Cayley (I − ω^/2) d, exp J(ω)⁻¹ d.
-template <typename Map, typename T>
-Vector3T<T> translation_inverse(const Vector3T<T>& w, const Vector3& d) {
-  const Vector3T<T> dt = d.cast<T>();
-  if constexpr (std::is_same_v<Map, CayleyMap>) {
-    return dt - w.cross(dt) / T(2);
-  } else {
-    return ExpMap::J_inv<T>(w) * dt;
-  }
-}
+using detail::translation_inverse;  // (3.13) driven pin: ζ_v with t(ζ_ω, ζ_v) = d
 
 /// (3.13) driven pin: X(ζ) r_v = R_τᵀ((s − t) × R_τ r_v), the rotational rows
 /// of Ad_τᵀ (s × F, F) for the reaction F = R_τ r_v (τ = τ(ζ) = (R_τ, t), s of (3.9)).
@@ -352,13 +344,12 @@ class EnergyMomentumScheme final : public Integrator {
   bool driven_pin(int a) const { return motion_[a] && discretisation().support(a) == Support::kPinned; }
   /// (ω, v(ω)) of driven pin a: τ(ζ) lands on its target position.
   Vector6 driven_twist(int a, const Vector3& w) const {
-    return twist<double>(w, translation_inverse<Map, double>(w, drive_d_[a]));
+    return detail::driven_pin_unknown<Map>(w, drive_d_[a], 1.0);
   }
 
   class NodeCost;
   class Prepare;
   class Stop;
-  class DrivenPin;
 
   /// Relative pose h_e = g_a⁻¹ g_b from the rotations and the displacements:
   /// Δr = (r0_b − r0_a) + (u_b − u_a), so that its rounding does not grow
@@ -470,57 +461,6 @@ class EnergyMomentumScheme<Map>::Stop final : public ceres::IterationCallback {
   double previous_ = std::numeric_limits<double>::infinity();
 };
 
-/// (3.13) driven pin: ζ = (ω, v(ω)) with t(ζ) = d (the node lands on its
-/// target position); tangent ω, Ceres chains the rows' ζ-Jacobian with
-/// [I; ∂v/∂ω].
-template <typename Map>
-class EnergyMomentumScheme<Map>::DrivenPin final : public ceres::Manifold {
- public:
-  DrivenPin(const EnergyMomentumScheme* s, int a) : s_(s), a_(a) {}
-  int AmbientSize() const override { return 6; }
-  int TangentSize() const override { return 3; }
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
-    Eigen::Map<Vector6> out(x_plus_delta);
-    out = s_->driven_twist(a_, Vector3(Eigen::Map<const Vector3>(x) + Eigen::Map<const Vector3>(delta)));
-    return true;
-  }
-  bool PlusJacobian(const double* x, double* jacobian) const override {
-    using Jet3 = ceres::Jet<double, 3>;
-    Vector3T<Jet3> w;
-    for (int i = 0; i < 3; ++i) w[i] = Jet3(x[i], i);
-    const Vector3T<Jet3> v = translation_inverse<Map, Jet3>(w, s_->drive_d_[a_]);
-    Eigen::Map<Eigen::Matrix<double, 6, 3, Eigen::RowMajor>> J(jacobian);
-    J.topRows<3>().setIdentity();
-    for (int i = 0; i < 3; ++i) J.row(3 + i) = v[i].v.transpose();
-    return true;
-  }
-  bool RightMultiplyByPlusJacobian(const double* x, const int num_rows, const double* ambient_matrix,
-                                   double* tangent_matrix) const override {
-    Eigen::Matrix<double, 6, 3, Eigen::RowMajor> J;
-    PlusJacobian(x, J.data());
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    Eigen::Map<const RowMajor> A(ambient_matrix, num_rows, 6);
-    Eigen::Map<RowMajor> T(tangent_matrix, num_rows, 3);
-    T = A * J;
-    return true;
-  }
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
-    Eigen::Map<Vector3> out(y_minus_x);
-    out = Eigen::Map<const Vector3>(y) - Eigen::Map<const Vector3>(x);
-    return true;
-  }
-  bool MinusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> J(jacobian);
-    J.setZero();
-    J.leftCols<3>().setIdentity();
-    return true;
-  }
-
- private:
-  const EnergyMomentumScheme* s_;
-  int a_;
-};
-
 template <typename Map>
 EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
                                                 const InitialConditions& initial,
@@ -608,7 +548,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
     if (d.support(a) == Support::kClamped) problem_->SetParameterBlockConstant(x);
     if (d.support(a) == Support::kPinned) {
       if (motion_[a])
-        problem_->SetManifold(x, new DrivenPin(this, a));
+        problem_->SetManifold(x, new detail::DrivenPinManifold<Map>(&drive_d_[a], 1.0));
       else
         problem_->SetManifold(x, new ceres::SubsetManifold(6, {3, 4, 5}));
     }
@@ -888,7 +828,7 @@ StepStatus EnergyMomentumScheme<Map>::do_step() {
       zeta_[a] = Map::tau_inv(Se3(g_[a].R.transpose() * target.R,
                                   g_[a].R.transpose() * ((target.r - r0_[a]) - u_[a])));
     } else {
-      zeta_[a] = driven_twist(a, Vector3(zeta_[a].head<3>()));  // on DrivenPin's manifold
+      zeta_[a] = driven_twist(a, Vector3(zeta_[a].head<3>()));  // on DrivenPinManifold
     }
   }
   evaluate(false, &check_);

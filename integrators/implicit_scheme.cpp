@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "integrators/driven_pin.hpp"
 #include "integrators/explicit_scheme.hpp"
 
 namespace liebeam {
@@ -40,72 +41,9 @@ Vector6 support_mask(Support s) {
   return Vector6::Ones();
 }
 
-/// x_v with τ(x_ω, x_v).r = d: Cayley (I − x_ω^/2) d, exp J(x_ω)⁻¹ d.
-template <typename Map, typename T>
-Vector3T<T> translation_inverse(const Vector3T<T>& x_w, const Vector3& d) {
-  const Vector3T<T> dt = d.cast<T>();
-  if constexpr (std::is_same_v<Map, CayleyMap>) {
-    return dt - x_w.cross(dt) / T(2);
-  } else {
-    return ExpMap::J_inv<T>(x_w) * dt;
-  }
-}
+using detail::translation_inverse;
 
 }  // namespace
-
-/// A pinned node whose position is prescribed: ξ = (ω, v(ω)) with
-/// g τ(Δtξ) at the prescribed position, i.e. Δt v = translation_inverse(Δtω, d),
-/// d = Rᵀ(r_target − r) (the scheme's drive_d_[a], set every step). Tangent:
-/// ω; Ceres chains the residual's ξ-Jacobian with [I; ∂v/∂ω].
-template <typename Map>
-class ImplicitScheme<Map>::DrivenPin final : public ceres::Manifold {
- public:
-  DrivenPin(const ImplicitScheme* scheme, int a) : scheme_(scheme), a_(a) {}
-  int AmbientSize() const override { return 6; }
-  int TangentSize() const override { return 3; }
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
-    const Vector3 w = Eigen::Map<const Vector3>(x) + Eigen::Map<const Vector3>(delta);
-    Eigen::Map<Vector6> out(x_plus_delta);
-    out = scheme_->driven_twist(a_, w);
-    return true;
-  }
-  bool PlusJacobian(const double* x, double* jacobian) const override {
-    using Jet3 = ceres::Jet<double, 3>;
-    const double dt = scheme_->options().dt;
-    Vector3T<Jet3> w;
-    for (int i = 0; i < 3; ++i) w[i] = Jet3(dt * x[i], i);
-    const Vector3T<Jet3> v = translation_inverse<Map, Jet3>(w, scheme_->drive_d_[a_]);
-    Eigen::Map<Eigen::Matrix<double, 6, 3, Eigen::RowMajor>> J(jacobian);
-    J.topRows<3>().setIdentity();
-    for (int i = 0; i < 3; ++i) J.row(3 + i) = v[i].v.transpose();  // ∂(Δt v)/∂(Δt ω) = ∂v/∂ω
-    return true;
-  }
-  bool RightMultiplyByPlusJacobian(const double* x, const int num_rows, const double* ambient_matrix,
-                                   double* tangent_matrix) const override {
-    Eigen::Matrix<double, 6, 3, Eigen::RowMajor> J;
-    PlusJacobian(x, J.data());
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    Eigen::Map<const RowMajor> A(ambient_matrix, num_rows, 6);
-    Eigen::Map<RowMajor> T(tangent_matrix, num_rows, 3);
-    T = A * J;
-    return true;
-  }
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
-    Eigen::Map<Vector3> out(y_minus_x);
-    out = Eigen::Map<const Vector3>(y) - Eigen::Map<const Vector3>(x);
-    return true;
-  }
-  bool MinusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> J(jacobian);
-    J.setZero();
-    J.leftCols<3>().setIdentity();
-    return true;
-  }
-
- private:
-  const ImplicitScheme* scheme_;
-  int a_;
-};
 
 template <typename Map>
 struct ImplicitScheme<Map>::ElementTerms {
@@ -132,8 +70,7 @@ class ImplicitScheme<Map>::Prepare final : public ceres::EvaluationCallback {
 
 template <typename Map>
 Vector6 ImplicitScheme<Map>::driven_twist(int a, const Vector3& w) const {
-  const double dt = options().dt;
-  return twist<double>(w, Vector3(translation_inverse<Map, double>(Vector3(dt * w), drive_d_[a]) / dt));
+  return detail::driven_pin_unknown<Map>(w, drive_d_[a], options().dt);
 }
 
 template <typename Map>
@@ -286,7 +223,8 @@ ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions
     if (d.support(a) == Support::kClamped) problem_->SetParameterBlockConstant(unknown_[a].data());
     if (d.support(a) == Support::kPinned) {
       if (d.model().motion(a))
-        problem_->SetManifold(unknown_[a].data(), new DrivenPin(this, a));
+        problem_->SetManifold(unknown_[a].data(),
+                              new detail::DrivenPinManifold<Map>(&drive_d_[a], this->options().dt));
       else
         problem_->SetManifold(unknown_[a].data(), new ceres::SubsetManifold(6, {3, 4, 5}));
     }
@@ -556,7 +494,7 @@ StepStatus ImplicitScheme<Map>::do_step() {
       drive_target_[a] = motion->pose(initial_pose_[a], t + dt);
       if (d.support(a) == Support::kClamped) {  // the whole ξ is known (a constant block)
         unknown_[a] = Map::tau_inv(Se3(g_[a].inverse() * drive_target_[a])) / dt;
-      } else {  // pinned: ξ = (ω, v(ω)) on DrivenPin's manifold
+      } else {  // pinned: ξ = (ω, v(ω)) on DrivenPinManifold
         drive_d_[a] = g_[a].R.transpose() * (drive_target_[a].r - g_[a].r);
         unknown_[a] = driven_twist(a, Vector3(xi_[a].head<3>()));
       }

@@ -93,7 +93,7 @@
 /// EndMotion::pose(g(0), t)): a driven clamp has the known unknown
 /// ξ = τ⁻¹((g^j)⁻¹ g(t_{j+1}))/Δt; a driven pin keeps ω unknown and
 /// v(ω) such that g^j τ(Δtξ) lands on the prescribed position (a Ceres
-/// manifold, DrivenPin). The supports' work, Σ_j (support wrench)·½(ξ^{j−1} + ξ^j)Δt
+/// manifold, driven_pin.hpp). The supports' work, Σ_j (support wrench)·½(ξ^{j−1} + ξ^j)Δt
 /// with the wrench from the dropped rows of (3.2), is included in
 /// Diagnostics::external_work, so that K + V + D − W stays bounded.
 ///
@@ -198,7 +198,7 @@ class ImplicitScheme final : public Integrator {
   /// Element e's stress σ_e^{j+½} (3.6), its round-off scale and, with `jac`,
   /// ∂(ℓη^{j+1})/∂ξ_e, ∂/∂ξ_{e+1} (3.4), for ξ_e = xa, ξ_{e+1} = xb.
   void element_terms(int e, const Vector6& xa, const Vector6& xb, bool jac, ElementTerms* out) const;
-  /// (ω, v(ω)) of a pinned node with prescribed position (DrivenPin).
+  /// (ω, v(ω)) of a pinned node with prescribed position (detail::DrivenPinManifold, driven_pin.hpp).
   Vector6 driven_twist(int a, const Vector3& w) const;
   /// Which components of node b's ξ are unknowns seen by Ceres: the support
   /// mask, except that a driven pin's v follows its ω (all six).
@@ -229,7 +229,6 @@ class ImplicitScheme final : public Integrator {
   class NodeCost;
   class Stop;
   class Prepare;
-  class DrivenPin;
 
   std::vector<Se3> g_, g_next_;
   std::vector<Vector6> xi_;
