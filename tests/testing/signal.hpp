@@ -56,18 +56,24 @@ inline std::vector<Sinusoid> matrix_pencil(const std::vector<double>& x, double 
   const Eigen::MatrixXd A = V1.colPivHouseholderQr().solve(V2);
   const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
 
-  // Amplitudes: least squares Σ_k c_k z_k^m = x_m over all samples.
+  // Amplitudes: least squares Σ_k c_k z_k^m = x_m over all samples. A
+  // growing pole (|z| > 1, a spurious one fitted to noise) takes the column
+  // z^{m−(N−1)} instead, bounded by 1, and its c is rescaled afterwards:
+  // z^m itself overflows over long records and poisons the whole solve.
   Eigen::MatrixXcd Z(n, order);
   for (int k = 0; k < order; ++k) {
     std::complex<double> p = 1;
-    for (int m = 0; m < n; ++m) {
-      Z(m, k) = p;
-      p *= z[k];
+    if (std::abs(z[k]) <= 1) {
+      for (int m = 0; m < n; ++m, p *= z[k]) Z(m, k) = p;
+    } else {
+      for (int m = n - 1; m >= 0; --m, p /= z[k]) Z(m, k) = p;
     }
   }
   Eigen::VectorXcd rhs(n);
   for (int m = 0; m < n; ++m) rhs[m] = x[m];
-  const Eigen::VectorXcd c = Z.colPivHouseholderQr().solve(rhs);
+  Eigen::VectorXcd c = Z.colPivHouseholderQr().solve(rhs);
+  for (int k = 0; k < order; ++k)
+    if (std::abs(z[k]) > 1) c[k] *= std::pow(z[k], -(n - 1));
 
   std::vector<Sinusoid> out;
   for (int k = 0; k < order; ++k) {
