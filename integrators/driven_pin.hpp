@@ -10,11 +10,8 @@
 /// </pre>
 /// h the step scale of x: Δt for the implicit scheme's body twist ξ, 1 for
 /// the energy–momentum scheme's increment ζ = Δt ξ ((3.13) in its header).
-/// The manifold's tangent is ω; Ceres chains the residual's x-Jacobian with
-/// [I; ∂v/∂ω].
-
-#include <ceres/jet.h>
-#include <ceres/manifold.h>
+/// The solvers' tangent coordinate is ω; a residual's x-Jacobian is chained
+/// with [I; ∂v/∂ω] (coupled_newton.hpp, driven_pin_columns).
 
 #include <type_traits>
 
@@ -36,61 +33,31 @@ Vector3T<T> translation_inverse(const Vector3T<T>& x_w, const Vector3& d) {
   }
 }
 
+/// ∂x_v/∂x_ω of translation_inverse at fixed d:
+/// <pre>
+///   Cayley  ½ d^,     exp  ½ d^ − c((x_ω×d)^ + x_ω^ d^) + 2c' (x_ω×(x_ω×d)) x_ωᵀ
+/// </pre>
+/// (J⁻¹ = I − ½x_ω^ + c x_ω^², c = so3_dinv_coefficient, c' = dc/dθ²).
+template <typename Map>
+Matrix3 translation_inverse_jacobian(const Vector3& x_w, const Vector3& d) {
+  const Matrix3 D = hat3<double>(d);
+  if constexpr (std::is_same_v<Map, CayleyMap>) {
+    return 0.5 * D;
+  } else {
+    const double theta2 = x_w.squaredNorm();
+    const auto k = so3_coefficients(theta2);
+    const double c = so3_dinv_coefficient(theta2);
+    const double dc = so3_coefficient_derivatives(theta2, k).d;
+    const Vector3 wd = x_w.cross(d);
+    return 0.5 * D - c * (hat3<double>(wd) + hat3<double>(x_w) * D) +
+           (2 * dc) * x_w.cross(wd) * x_w.transpose();
+  }
+}
+
 /// (ω, v(ω)) of the file comment.
 template <typename Map>
 Vector6 driven_pin_unknown(const Vector3& w, const Vector3& d, double h) {
   return twist<double>(w, Vector3(translation_inverse<Map, double>(Vector3(h * w), d) / h));
 }
-
-/// The manifold x = (ω, v(ω)). `d` points at the scheme's per-step d of this
-/// node (read at every call; the scheme keeps it at a fixed address).
-template <typename Map>
-class DrivenPinManifold final : public ceres::Manifold {
- public:
-  DrivenPinManifold(const Vector3* d, double h) : d_(d), h_(h) {}
-  int AmbientSize() const override { return 6; }
-  int TangentSize() const override { return 3; }
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
-    Eigen::Map<Vector6> out(x_plus_delta);
-    out = driven_pin_unknown<Map>(
-        Vector3(Eigen::Map<const Vector3>(x) + Eigen::Map<const Vector3>(delta)), *d_, h_);
-    return true;
-  }
-  bool PlusJacobian(const double* x, double* jacobian) const override {
-    using Jet3 = ceres::Jet<double, 3>;
-    Vector3T<Jet3> w;
-    for (int i = 0; i < 3; ++i) w[i] = Jet3(h_ * x[i], i);
-    const Vector3T<Jet3> v = translation_inverse<Map, Jet3>(w, *d_);
-    Eigen::Map<Eigen::Matrix<double, 6, 3, Eigen::RowMajor>> J(jacobian);
-    J.topRows<3>().setIdentity();
-    for (int i = 0; i < 3; ++i) J.row(3 + i) = v[i].v.transpose();  // ∂(hv)/∂(hω) = ∂v/∂ω
-    return true;
-  }
-  bool RightMultiplyByPlusJacobian(const double* x, const int num_rows, const double* ambient_matrix,
-                                   double* tangent_matrix) const override {
-    Eigen::Matrix<double, 6, 3, Eigen::RowMajor> J;
-    PlusJacobian(x, J.data());
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    Eigen::Map<const RowMajor> A(ambient_matrix, num_rows, 6);
-    Eigen::Map<RowMajor> T(tangent_matrix, num_rows, 3);
-    T = A * J;
-    return true;
-  }
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
-    Eigen::Map<Vector3> out(y_minus_x);
-    out = Eigen::Map<const Vector3>(y) - Eigen::Map<const Vector3>(x);
-    return true;
-  }
-  bool MinusJacobian(const double*, double* jacobian) const override {
-    Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> J(jacobian);
-    J.setZero();
-    J.leftCols<3>().setIdentity();
-    return true;
-  }
-
- private:
-  const Vector3* d_;
-  double h_;
-};
 
 }  // namespace liebeam::detail

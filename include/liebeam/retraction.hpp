@@ -99,6 +99,44 @@ struct CayleyMap {
                                 v.cross(mv) / T(2) + v.cross(wxmv) / T(4)),
                     Vector3T<T>(mv + wxmv / T(2)));
   }
+
+  /// dcay_xᵀ m without forming the matrix: with A⁻¹, B, C⁻¹ of dtau,
+  /// <pre>
+  ///   c = C⁻ᵀ m_v = m_v + k/4 (−2 ω×m_v + ω×(ω×m_v)),   b = Bᵀc = ½ v × (c + ½ ω×c)
+  ///   top = A⁻ᵀ(m_ω − b) = k (y − ½ ω×y),  y = m_ω − b;     bottom = c
+  /// </pre>
+  template <typename T>
+  static Vector6T<T> dtau_transpose_times(const Vector6T<T>& x, const Vector6T<T>& m) {
+    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
+    const Vector3T<T> mv = m.template tail<3>();
+    const T k = T(4) / (T(4) + w.squaredNorm());
+    const Vector3T<T> wm = w.cross(mv);
+    const Vector3T<T> c = mv + (k / T(4)) * (-T(2) * wm + w.cross(wm));
+    const Vector3T<T> b = v.cross(Vector3T<T>(c + w.cross(c) / T(2))) / T(2);
+    const Vector3T<T> y = m.template head<3>() - b;
+    return twist<T>(Vector3T<T>(k * (y - w.cross(y) / T(2))), c);
+  }
+
+  /// P(x, m) = ∂_x(dcay⁻¹_xᵀ m) at fixed m (the second derivative the
+  /// coupled schemes' Newton Jacobians need), x = (ω, v), m = (m_ω, m_v):
+  /// <pre>
+  ///   ∂top/∂ω = −½ m_ω^ + ¼(ω m_ωᵀ + (ω·m_ω) I) − ¼ v^ m_v^,   ∂top/∂v = −½ m_v^ − ¼ (ω×m_v)^
+  ///   ∂bot/∂ω = −½ m_v^,                                      ∂bot/∂v = 0
+  /// </pre>
+  template <typename T>
+  static Matrix6T<T> dtau_inv_transpose_jacobian(const Vector6T<T>& x, const Vector6T<T>& m) {
+    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
+    const Vector3T<T> mw = m.template head<3>(), mv = m.template tail<3>();
+    const Matrix3T<T> Mv = hat3<T>(mv);
+    Matrix6T<T> P;
+    P.template topLeftCorner<3, 3>() = -hat3<T>(mw) / T(2) +
+                                       (w * mw.transpose() + w.dot(mw) * Matrix3T<T>::Identity()) / T(4) -
+                                       hat3<T>(v) * Mv / T(4);
+    P.template topRightCorner<3, 3>() = -Mv / T(2) - hat3<T>(Vector3T<T>(w.cross(mv))) / T(4);
+    P.template bottomLeftCorner<3, 3>() = -Mv / T(2);
+    P.template bottomRightCorner<3, 3>().setZero();
+    return P;
+  }
 };
 
 /// The exponential map of SE(3):
@@ -183,6 +221,76 @@ struct ExpMap {
     return twist<T>(JinvT(Vector3T<T>(mu.template head<3>() - QTa)), a);
   }
 
+  /// dexp_xᵀ m (through the matrix).
+  template <typename T>
+  static Vector6T<T> dtau_transpose_times(const Vector6T<T>& x, const Vector6T<T>& m) {
+    return dtau(x).transpose() * m;
+  }
+
+  /// P(x, m) = ∂_x(dexp⁻¹_xᵀ m) at fixed m, from the cross-product form of
+  /// dtau_inv_transpose_times (W = ω^, V = v^, A = a^, primes d/dθ²):
+  /// <pre>
+  ///   a = J⁻ᵀ m_v,  u = m_ω − Qᵀa,  dexp⁻¹ᵀm = (J⁻ᵀ u, a),  J⁻ᵀ = I + ½W + d W²
+  ///   ∂_ω(J⁻ᵀu)|_u = −½û − d((ω×u)^ + W û) + 2d' (ω×(ω×u)) ωᵀ
+  ///   ∂_x(Qᵀa)|_a: every chain X₁⋯X_n a (X ∈ {W, V}) differentiates, in the
+  ///     factor X_i, to −X₁⋯X_{i−1} (X_{i+1}⋯X_n a)^, plus 2(c'S₁ + q₂'S₂ + q₃'S₃) ωᵀ,
+  ///     S_i the three cross-product groups of Qᵀa;
+  ///   P = [[∂_ω(J⁻ᵀu) − J⁻ᵀ(∂_ω(Qᵀa) + Qᵀ ∂_ω a), −J⁻ᵀ ∂_v(Qᵀa)], [∂_ω(J⁻ᵀm_v), 0]].
+  /// </pre>
+  template <typename T>
+  static Matrix6T<T> dtau_inv_transpose_jacobian(const Vector6T<T>& x, const Vector6T<T>& m) {
+    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
+    const Vector3T<T> mw = m.template head<3>(), mv = m.template tail<3>();
+    const T theta2 = w.squaredNorm();
+    const auto k = detail::so3_coefficients(theta2);
+    const T d = detail::so3_dinv_coefficient(theta2);
+    const auto dk = detail::so3_coefficient_derivatives(theta2, k);
+    const Matrix3T<T> I = Matrix3T<T>::Identity();
+    const Matrix3T<T> W = hat3<T>(w), V = hat3<T>(v);
+    const Matrix3T<T> JiT = I + W / T(2) + d * (W * W);  // J⁻ᵀ
+    // ∂_ω(J⁻ᵀu) at fixed u.
+    auto dJiT = [&](const Vector3T<T>& u) -> Matrix3T<T> {
+      const Vector3T<T> wu = w.cross(u);
+      const Matrix3T<T> U = hat3<T>(u);
+      return -U / T(2) - d * (hat3<T>(wu) + W * U) + (T(2) * dk.d) * w.cross(wu) * w.transpose();
+    };
+    const Vector3T<T> a = JiT * mv;
+    const Vector3T<T> Wa = w.cross(a), Va = v.cross(a);
+    const Vector3T<T> VWa = v.cross(Wa), WVa = w.cross(Va), WWa = w.cross(Wa);
+    const Vector3T<T> WVWa = w.cross(VWa), VWWa = v.cross(WWa), WWVa = w.cross(WVa);
+    const Vector3T<T> S1 = VWa + WVa - WVWa;
+    const Vector3T<T> S2 = T(3) * WVWa - VWWa - WWVa;
+    const Vector3T<T> S3 = w.cross(WVWa) + w.cross(VWWa);
+    const Vector3T<T> QTa = -Va / T(2) + k.c * S1 + k.q2 * S2 + k.q3 * S3;
+    // Qᵀ = −½V + c(VW + WV − WVW) + q₂(3WVW − VWW − WWV) + q₃(WWVW + WVWW).
+    const Matrix3T<T> VW = V * W, WV = W * V;
+    const Matrix3T<T> WVW = WV * W;
+    const Matrix3T<T> QT = -V / T(2) + k.c * (VW + WV - WVW) +
+                           k.q2 * (T(3) * WVW - VW * W - W * WV) + k.q3 * (W * WVW + WVW * W);
+    const Matrix3T<T> A = hat3<T>(a), hWa = hat3<T>(Wa), hVa = hat3<T>(Va);
+    const Matrix3T<T> hVWa = hat3<T>(VWa), hWWa = hat3<T>(WWa);
+    const Matrix3T<T> VA = V * A, WA = W * A, VhWa = V * hWa, VWA = V * WA;
+    // ∂_ω(Qᵀa) and ∂_v(Qᵀa) at fixed a, the terms with a leading W factored out.
+    Matrix3T<T> Dw = -k.c * (VA + hVa - hVWa) +
+                     k.q2 * (-T(3) * hVWa + VhWa + VWA + hat3<T>(WVa)) -
+                     k.q3 * (hat3<T>(WVWa) + hat3<T>(VWWa)) +
+                     W * Matrix3T<T>((k.c - T(3) * k.q2) * VA + k.q2 * hVa -
+                                     k.q3 * (hVWa + W * VA + VhWa + VWA)) +
+                     T(2) * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3) * w.transpose();
+    const Matrix3T<T> Dv = A / T(2) - k.c * hWa + k.q2 * hWWa +
+                           W * Matrix3T<T>(-k.c * A + (k.c - T(3) * k.q2) * hWa + k.q2 * WA -
+                                           k.q3 * (W * hWa + hWWa));
+    const Matrix3T<T> da_w = dJiT(mv);
+    Dw += QT * da_w;
+    const Vector3T<T> u = mw - QTa;
+    Matrix6T<T> P;
+    P.template topLeftCorner<3, 3>() = dJiT(u) - JiT * Dw;
+    P.template topRightCorner<3, 3>() = -(JiT * Dv);
+    P.template bottomLeftCorner<3, 3>() = da_w;
+    P.template bottomRightCorner<3, 3>().setZero();
+    return P;
+  }
+
   /// J(ω)⁻¹, the inverse of SO(3)'s right-trivialised dexp.
   template <typename T>
   static Matrix3T<T> J_inv(const Vector3T<T>& w) {
@@ -202,6 +310,14 @@ struct ExpMap {
            k.q3 * (WVW * W + W * WVW);
   }
 };
+
+/// S(x, m) = ∂_x(dτ_xᵀ m) at fixed m, for either map: dτᵀ = (dτ⁻¹ᵀ)⁻¹, so
+/// δ(dτᵀm) = −dτᵀ δ(dτ⁻¹ᵀ) dτᵀm = −dτ_xᵀ P(x, dτ_xᵀ m) δx.
+template <typename Map, typename T>
+Matrix6T<T> dtau_transpose_jacobian(const Vector6T<T>& x, const Vector6T<T>& m) {
+  const Matrix6T<T> dT = Map::dtau(x).transpose();
+  return -(dT * Map::dtau_inv_transpose_jacobian(x, Vector6T<T>(dT * m)));
+}
 
 /// Which retraction to use, chosen at run time (config key integrator.map).
 enum class RetractionKind { kCayley, kExp };

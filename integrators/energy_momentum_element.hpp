@@ -1,0 +1,565 @@
+#pragma once
+/// @file energy_momentum_element.hpp
+/// The element and node terms of the energy–momentum scheme, equations
+/// (3.4)–(3.9), (3.11), (3.13) of energy_momentum_scheme.hpp, with their
+/// Jacobians derived by hand (internal header, not installed).
+///
+/// The kernels are templated on the scalar. In `double` they also return the
+/// Newton Jacobians, computed alongside the values by the chain rule on the
+/// group (below); the values are the same code for every scalar, so
+/// instantiating them with ceres::Jet gives the automatic-differentiation
+/// reference that tests/energy_momentum_jacobian_test.cpp compares with. The
+/// library instantiates them with `double` only.
+///
+/// Calculus. A pose X(z) is differentiated right-trivialised, 𝒟X = (δX X⁻¹)^∨
+/// (6 × 12 for z = (ζ_a, ζ_b)):
+/// <pre>
+///   𝒟τ(x) = dτ_x δx,   𝒟(X⁻¹) = −Ad_{X⁻¹} 𝒟X,   𝒟(XY) = 𝒟X + Ad_X 𝒟Y,   δτ⁻¹(X) = dτ⁻¹_x 𝒟X
+///   δ(Ad_X q) = Ad_X δq − ad_{Ad_X q} 𝒟X,          δ(Ad_Xᵀ m) = Ad_Xᵀ (δm + m̃ 𝒟X)
+///   δ(dτ⁻¹_xᵀ m) = P(x, m) δx + dτ⁻¹_xᵀ δm,        δ(dτ_xᵀ m) = −dτ_xᵀ P(x, dτ_xᵀ m) δx + dτ_xᵀ δm
+/// </pre>
+/// with m̃ ε = ad_εᵀ m, m̃ = [[m_ω^, m_v^], [m_v^, 0]] (coadjoint_matrix), and
+/// P = Map::dtau_inv_transpose_jacobian. The defect ρ − D̃z of (3.8) enters
+/// the forces only through the two scalars (ρ − D̃z)·W(ρ − D̃z) and
+/// (ρ − D̃z)·∇̄Φ, so only its contractions cᵀ ∂(dτ⁻¹_{ρ_m} q)/∂ρ_m = qᵀ P(ρ_m, c)
+/// are needed. The noise thresholds ν and c₀ (header, removable
+/// singularities) are constants of the evaluation (not differentiated), as in
+/// the automatic-differentiation reference.
+
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+#include "liebeam/discretisation.hpp"
+#include "liebeam/retraction.hpp"
+#include "liebeam/se3.hpp"
+
+namespace liebeam::detail::em {
+
+inline constexpr double kEps = std::numeric_limits<double>::epsilon();
+/// Threshold factor of the removable-singularity branches (header: κ).
+inline constexpr double kKappa = 64;
+
+using Vector12 = Eigen::Matrix<double, 12, 1>;
+using Matrix12 = Eigen::Matrix<double, 12, 12>;
+using Matrix6x12 = Eigen::Matrix<double, 6, 12>;
+using Row12 = Eigen::Matrix<double, 1, 12>;
+
+inline double value(double x) { return x; }
+inline double value(long double x) { return static_cast<double>(x); }
+template <typename J>
+double value(const J& x) {
+  return x.a;  // ceres::Jet
+}
+template <typename T>
+double abs_value(const T& x) {
+  return std::abs(value(x));
+}
+
+/// Ad_g ξ = (R ω, R v + r × R ω).
+template <typename T>
+Vector6T<T> adjoint_action(const Se3T<T>& g, const Vector6T<T>& xi) {
+  const Vector3T<T> Rw = g.R * xi.template head<3>();
+  return twist<T>(Rw, Vector3T<T>(g.R * xi.template tail<3>() + g.r.cross(Rw)));
+}
+
+/// m̃ with ad_εᵀ m = m̃ ε: [[m_ω^, m_v^], [m_v^, 0]].
+inline Matrix6 coadjoint_matrix(const Vector6& m) {
+  Matrix6 out;
+  const Matrix3 Mv = hat3<double>(Vector3(m.tail<3>()));
+  out.topLeftCorner<3, 3>() = hat3<double>(Vector3(m.head<3>()));
+  out.topRightCorner<3, 3>() = Mv;
+  out.bottomLeftCorner<3, 3>() = Mv;
+  out.bottomRightCorner<3, 3>().setZero();
+  return out;
+}
+
+/// σ(x) = 0 for x ≤ 1, 1 for x ≥ 2, 3u² − 2u³ (u = x − 1) between: the C¹
+/// switch of the removable-singularity branches of (3.6) and (3.8).
+template <typename T>
+T smooth_switch(const T& x) {
+  if (value(x) >= 2) return T(1);
+  if (value(x) <= 1) return T(0);
+  const T u = x - T(1);
+  return u * u * (T(3) - T(2) * u);
+}
+/// σ'(x) = 6u(1 − u) between 1 and 2, else 0.
+inline double smooth_switch_derivative(double x) {
+  if (x >= 2 || x <= 1) return 0;
+  const double u = x - 1;
+  return 6 * u * (1 - u);
+}
+
+/// Per element and step: what depends on g^j only.
+struct ElementFrame {
+  Se3 h, h_inv;           ///< h = (g_a^j)⁻¹ g_b^j
+  Matrix6 Ad_h, Ad_h_inv;
+  /// K = G⁻¹ Ad_{h⁻¹}ᵀ W₆, G = W₆ + Ad_{h⁻¹}ᵀ W₆ Ad_{h⁻¹}: k = K d in (3.8) (Q)
+  Matrix6 K;
+  Vector6 W6;             ///< diag(ℓ², ℓ², ℓ², 1, 1, 1)
+  Vector6 eta0, stiffness;
+  Vector6 viscosity = Vector6::Zero();  ///< diag(τ)ℂ/(ℓΔt), (3.11); zero undamped
+  bool viscous = false;
+  double ell = 0;
+  double hr_norm = 0;     ///< |h.r|
+  double energy_old = 0;  ///< Φ_e(0)
+};
+
+/// dt > 0 switches on the Kelvin–Voigt term of (3.11) (if the model has one).
+template <typename Map>
+ElementFrame make_frame(const Discretisation& d, int e, const Se3& h, double dt = 0) {
+  ElementFrame f;
+  f.h = h;
+  f.h_inv = h.inverse();
+  f.Ad_h = h.Ad();
+  f.Ad_h_inv = f.h_inv.Ad();
+  f.ell = d.element_length(e);
+  f.hr_norm = h.r.norm();
+  f.W6 << f.ell * f.ell, f.ell * f.ell, f.ell * f.ell, 1, 1, 1;
+  // G = [[2ℓ²I − r^², r^], [−r^, 2I]] (h = (R, r)); by its Schur complement
+  // S = αI − ½rrᵀ, α = 2ℓ² + ½|r|², S⁻¹ = (I + rrᵀ/(4ℓ²))/α (Sherman–Morrison),
+  // K = [[ℓ²S⁻¹R, ½S⁻¹r^R], [½ℓ²r^S⁻¹R, (½I + ¼r^S⁻¹r^)R]].
+  {
+    const Vector3& r = h.r;
+    const double l2 = f.ell * f.ell;
+    const double alpha = 2 * l2 + 0.5 * r.squaredNorm();
+    const Matrix3 S_inv = (Matrix3::Identity() + r * r.transpose() / (4 * l2)) / alpha;
+    const Matrix3 rh = hat3<double>(r);
+    const Matrix3 rS = rh * S_inv;
+    f.K.topLeftCorner<3, 3>() = l2 * (S_inv * h.R);
+    f.K.topRightCorner<3, 3>() = 0.5 * (S_inv * (rh * h.R));
+    f.K.bottomLeftCorner<3, 3>() = 0.5 * l2 * (rS * h.R);
+    f.K.bottomRightCorner<3, 3>() = (0.5 * Matrix3::Identity() + 0.25 * (rS * rh)) * h.R;
+  }
+  f.eta0 = d.reference_strain(e);
+  f.stiffness = d.stiffness();
+  f.energy_old = d.element_energy(e, Vector6(Map::tau_inv(h) / f.ell));
+  const Vector6& kv = d.model().damping.kelvin_voigt;
+  f.viscous = dt > 0 && !kv.isZero();
+  if (f.viscous) f.viscosity = kv.cwiseProduct(f.stiffness) / (f.ell * dt);
+  return f;
+}
+
+/// Outputs of the element kernel in scalar T.
+template <typename T>
+struct ElementTerms {
+  Vector6T<T> force_a, force_b;  ///< Bᵀ∇̄Φ_e
+  Vector6T<T> rho, gradient;
+  T energy_new;
+  T dissipation = T(0);  ///< λ̄_v·ρ, (3.11)
+  /// (3.14): rounding of force_a, force_b from the rank-one term of (3.8),
+  /// |δ(ρ − D̃z)·∇̄Φ| |WQz|/(Qz·WQz) per component, δ(ρ − D̃z) ~ ν.
+  Vector6 rounding_a = Vector6::Zero(), rounding_b = Vector6::Zero();
+  /// Where the removable-singularity blends stand: |c|/c₀ of (3.6) and
+  /// |ρ − D̃z|_W/(κν) of (3.8) (σ = 0 below 1, 1 above 2).
+  double c_ratio = 0, defect_ratio = 0;
+  Eigen::Matrix<double, 6, 12> B;  ///< only when requested (double)
+};
+
+/// The maps of one node's increment ζ, shared by its two elements and its
+/// node terms (computed once per evaluation): τ(ζ), τ(ζ/2) and, for
+/// Jacobians (double), dτ at both.
+template <typename T>
+struct NodeMaps {
+  Se3T<T> tau, tau_half;
+  Matrix6 dtau, dtau_half;
+};
+
+template <typename Map, typename T>
+NodeMaps<T> node_maps(const Vector6T<T>& zeta, bool jacobian) {
+  NodeMaps<T> m;
+  const Vector6T<T> half = zeta / T(2);
+  m.tau = Map::tau(zeta);
+  m.tau_half = Map::tau(half);
+  if constexpr (std::is_same_v<T, double>) {
+    if (jacobian) {
+      m.dtau = Map::dtau(zeta);
+      m.dtau_half = Map::dtau(half);
+    }
+  }
+  return m;
+}
+
+/// Jacobians of an element's forces in z = (ζ_a, ζ_b) (double only), and
+/// the kernel's intermediate Jacobians (workspace).
+struct ElementJacobian {
+  Matrix6x12 force_a, force_b;
+  Matrix6x12 D_hnew, J_rho, J_grad, D_Y, J_rhom, J_q2;
+  Row12 J_energy;
+  Matrix6 Dinv_m;
+};
+
+/// (3.5)–(3.8), (3.11) for one element at z = (ζ_a, ζ_b); with `jac` (T =
+/// double only) also ∂F_a/∂z, ∂F_b/∂z by the rules of the file comment.
+template <typename Map, typename T>
+[[gnu::flatten]] void element_kernel(const ElementFrame& f, const Vector6T<T>& za,
+                                     const Vector6T<T>& zb, const NodeMaps<T>& ma,
+                                     const NodeMaps<T>& mb, ElementTerms<T>* out, bool want_B,
+                                     ElementJacobian* jac = nullptr) {
+  using std::abs;  // ceres::abs, ceres::sqrt for Jets by ADL
+  using std::sqrt;
+  constexpr bool kHand = std::is_same_v<T, double>;
+  const bool J = kHand && jac != nullptr;
+  const Se3T<T> h = f.h.cast<T>();
+  const Se3T<T> h_inv = f.h_inv.cast<T>();
+  const T ell(f.ell);
+  const Vector6T<T> W6 = f.W6.cast<T>();
+  // (3.5): new relative pose τ_a⁻¹ h τ_b = h τ(ρ).
+  const Se3T<T>& ta = ma.tau;
+  const Se3T<T>& tb = mb.tau;
+  const Se3T<T> ta_inv = ta.inverse();
+  const Se3T<T> ta_inv_h = ta_inv * h;
+  const Se3T<T> h_new = ta_inv_h * tb;
+  const Vector6T<T> rho = Map::tau_inv(Se3T<T>(h_inv * h_new));
+  const Vector6T<T> x_new = Map::tau_inv(h_new);
+  const Vector6T<T> strain_new = x_new / ell - f.eta0.cast<T>();
+  const Vector6T<T> stress_new = f.stiffness.cast<T>().cwiseProduct(strain_new);
+  const T energy_new = T(0.5) * ell * strain_new.dot(stress_new);
+  // Hand Jacobians: every quantity q has Jq = ∂q/∂z (rows of q, 12 columns).
+  if constexpr (kHand) {
+    if (J) {
+      Matrix6x12& D_hnew = jac->D_hnew;
+      D_hnew.leftCols<6>() = -(ta_inv.Ad() * ma.dtau);
+      D_hnew.rightCols<6>() = ta_inv_h.Ad() * mb.dtau;
+      jac->J_rho = (Map::dtau_inv(rho) * f.Ad_h_inv) * D_hnew;
+      jac->J_energy = (stress_new.transpose() * Map::dtau_inv(x_new)) * D_hnew;
+    }
+  }
+  // ∇Φ_e(ρ/2) = dτ_{ρ/2}ᵀ Ad_hᵀ dτ⁻¹_{ℓη}ᵀ λ at η = τ⁻¹(h τ(ρ/2))/ℓ.
+  const Vector6T<T> rho2 = rho / T(2);
+  const Vector6T<T> x_mid = Map::tau_inv(Se3T<T>(h * Map::tau(rho2)));
+  const Vector6T<T> lambda =
+      f.stiffness.cast<T>().cwiseProduct(Vector6T<T>(x_mid / ell - f.eta0.cast<T>()));
+  const Vector6T<T> y_mid = Map::dtau_inv_transpose_times(x_mid, lambda);
+  const Vector6T<T> w_mid = coadjoint<T>(h, y_mid);
+  Vector6T<T> grad = Map::dtau_transpose_times(rho2, w_mid);
+  if constexpr (kHand) {
+    if (J) {
+      const Matrix6 dt2 = Map::dtau(rho2);
+      const Matrix6 dinv_mid = Map::dtau_inv(x_mid);
+      // ∂x_mid/∂ρ = dτ⁻¹_{x_mid} Ad_h dτ_{ρ/2} / 2
+      const Matrix6 X = (0.5 * dinv_mid) * (f.Ad_h * dt2);
+      // ∂y/∂x_mid = P(x_mid, λ) + dτ⁻¹ᵀ ℂ/ℓ;  ∂∇Φ/∂ρ = dt2ᵀ(Ad_hᵀ ∂y/∂x_mid X − P(ρ/2, ∇Φ)/2)
+      const Matrix6 Y = Map::dtau_inv_transpose_jacobian(x_mid, lambda) +
+                        dinv_mid.transpose() * (f.stiffness / f.ell).asDiagonal();
+      const Matrix6 G = dt2.transpose() * (f.Ad_h.transpose() * (Y * X) -
+                                           0.5 * Map::dtau_inv_transpose_jacobian(rho2, grad));
+      jac->J_grad = G * jac->J_rho;
+    }
+  }
+  // Absolute rounding ν of ρ (and of ℓη) in the W-norm: pose products round
+  // at ε times their translations and ℓ.
+  auto w_norm = [&](const Vector6T<T>& x) {
+    return std::sqrt(value(T(x.dot(Vector6T<T>(W6.cwiseProduct(x))))));
+  };
+  auto dual_norm = [&](const Vector6T<T>& y) {
+    return std::sqrt(value(T(y.dot(Vector6T<T>(f.W6.cwiseInverse().cast<T>().cwiseProduct(y))))));
+  };
+  const double nu = kEps * (f.ell + f.hr_norm + w_norm(za) + w_norm(zb));
+  // (3.6) with its removable singularity at ρ → 0: c is dropped when it is
+  // below the rounding of ΔΦ (ε|Φ| and |∇Φ| ν).
+  const T grad_rho = grad.dot(rho);
+  const T c = energy_new - T(f.energy_old) - grad_rho;
+  const double c_noise = kKappa * (kEps * (abs_value(energy_new) + std::abs(f.energy_old)) +
+                                   dual_norm(grad) * nu);
+  out->c_ratio = abs_value(c) / c_noise;
+  // Blended in over c_noise < |c| < 2 c_noise (smoothstep σ), not switched:
+  // a hard switch makes the force jump by c_noise/|ρ|_W where an element's c
+  // crosses the threshold, and Newton stalled on that jump (4.6e-12, a beam
+  // thrown against a clamp).
+  // (3.14): inside the blend, σ(|c|/c₀) follows the rounding of c (c₀/κ):
+  // the correction then rounds by σ'/κ · |c|/(ρ·Wρ) |Wρ| (mapped to the
+  // nodes below).
+  Vector6 c_blend_rounding = Vector6::Zero();
+  if (abs_value(c) > c_noise) {
+    const Vector6T<T> Wrho = W6.cwiseProduct(rho);
+    const T den_r = rho.dot(Wrho);
+    const T s = smooth_switch(T(abs(c) / T(c_noise)));
+    const T coef = s * c / den_r;
+    const double ds = smooth_switch_derivative(abs_value(c) / c_noise);
+    if (ds > 0)
+      for (int i = 0; i < 6; ++i)
+        c_blend_rounding[i] = ds / kKappa * abs_value(c) / value(den_r) * abs_value(Wrho[i]);
+    if constexpr (kHand) {
+      if (J) {
+        const Matrix6x12& J_rho = jac->J_rho;
+        Matrix6x12& J_grad = jac->J_grad;
+        const Row12 J_c = jac->J_energy - (rho.transpose() * J_grad + grad.transpose() * J_rho);
+        const double ds = smooth_switch_derivative(std::abs(c) / c_noise) *
+                          (c > 0 ? 1.0 : -1.0) / c_noise;
+        const Row12 J_den = 2 * Wrho.transpose() * J_rho;
+        const Row12 J_coef = ((c * ds + s) * J_c - coef * J_den) / den_r;
+        J_grad += Wrho * J_coef + coef * f.W6.asDiagonal() * J_rho;
+      }
+    }
+    grad += coef * Wrho;
+  }
+  // (3.11): Kelvin–Voigt stress λ̄_v = diag(τ)ℂ ρ/(ℓΔt) joins ∇̄Φ_e, so that
+  // F̄ = Bᵀ(∇̄Φ_e + λ̄_v) and its work is λ̄_v·Bz = λ̄_v·ρ ≥ 0.
+  if (f.viscous) {
+    const Vector6T<T> lambda_v = f.viscosity.cast<T>().cwiseProduct(rho);
+    out->dissipation = lambda_v.dot(rho);
+    grad += lambda_v;
+    if constexpr (kHand) {
+      if (J) jac->J_grad += f.viscosity.asDiagonal() * jac->J_rho;
+    }
+  }
+  // (3.7): D̃ = dτ⁻¹_{ρ_m} [−A, A Ad_h], A = Ad_{h⁻¹ τ(ζ_a/2)⁻¹}, applied
+  // as adjoint/coadjoint actions (no 6×6 products in the value path).
+  const Se3T<T>& ta_half = ma.tau_half;
+  const Se3T<T>& tb_half = mb.tau_half;
+  const Se3T<T> Y = h_inv * ta_half.inverse();
+  const Se3T<T> Yh = Y * h;
+  const Vector6T<T> rho_m = Map::tau_inv(Se3T<T>(Yh * tb_half));
+  // d = ζ_b − Ad_{h⁻¹}ζ_a, the non-rigid part of z (zero exactly on S):
+  // D̃z and Qz are linear in d, so computing them from d loses nothing to
+  // cancellation when z is nearly rigid.
+  const Vector6T<T> d = zb - adjoint_action<T>(h_inv, za);
+  // D̃z = dτ⁻¹_{ρ_m} Ad_Y (Ad_h ζ_b − ζ_a) = dτ⁻¹_{ρ_m} Ad_Y Ad_h d
+  const Vector6T<T> q2 = adjoint_action<T>(Y, Vector6T<T>(adjoint_action<T>(h, d)));
+  const Vector6T<T> Dz = Map::dtau_inv(rho_m) * q2;
+  const Vector6T<T> defect = rho - Dz;  // ρ − D̃z = O(|z|·|Qz|)
+  out->defect_ratio = w_norm(defect) / (kKappa * nu);
+  // D̃ᵀ∇̄Φ: node a −Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ, node b Ad_hᵀ Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ.
+  const Vector6T<T> v1 = Map::dtau_inv_transpose_times(rho_m, grad);
+  const Vector6T<T> pull = coadjoint<T>(Y, v1);
+  out->force_a = -pull;
+  out->force_b = coadjoint<T>(h, pull);
+  if (!c_blend_rounding.isZero()) {
+    // |Ad_Yᵀ| |dτ⁻¹_{ρ_m}ᵀ| and |Ad_hᵀ| applied to the c blend's rounding.
+    const Matrix6T<T> AdY = Y.Ad(), Dinv = Map::dtau_inv(rho_m);
+    Matrix6 Ay, Dm;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) {
+        Ay(i, j) = abs_value(AdY(i, j));
+        Dm(i, j) = abs_value(Dinv(i, j));
+      }
+    const Vector6 ra = Ay.transpose() * (Dm.transpose() * c_blend_rounding);
+    out->rounding_a += ra;
+    out->rounding_b += f.Ad_h.cwiseAbs().transpose() * ra;
+  }
+  if constexpr (kHand) {
+    if (J) {
+      Matrix6x12& D_Y = jac->D_Y;
+      Matrix6x12& J_rhom = jac->J_rhom;
+      Matrix6x12& J_q2 = jac->J_q2;
+      Matrix6& Dinv_m = jac->Dinv_m;
+      const Matrix6 Ad_Y = Y.Ad();
+      D_Y.leftCols<6>() = -0.5 * (Ad_Y * ma.dtau_half);
+      D_Y.rightCols<6>().setZero();
+      Dinv_m = Map::dtau_inv(rho_m);
+      J_rhom.leftCols<6>() = Dinv_m * D_Y.leftCols<6>();
+      J_rhom.rightCols<6>() = Dinv_m * (0.5 * (Yh.Ad() * mb.dtau_half));
+      // q2 = Ad_Y Ad_h d, ∂d/∂z = [−Ad_{h⁻¹}, I]: Ad_Y Ad_h ∂d = Ad_Y [−I, Ad_h].
+      J_q2.leftCols<6>() = -Ad_Y - ad<double>(q2) * D_Y.leftCols<6>();
+      J_q2.rightCols<6>() = Ad_Y * f.Ad_h;
+      Matrix6x12 J_v1 = Map::dtau_inv_transpose_jacobian(rho_m, grad) * J_rhom +
+                        Dinv_m.transpose() * jac->J_grad;
+      J_v1.leftCols<6>() += coadjoint_matrix(v1) * D_Y.leftCols<6>();
+      const Matrix6x12 J_pull = Ad_Y.transpose() * J_v1;
+      jac->force_a = -J_pull;
+      jac->force_b = f.Ad_h.transpose() * J_pull;
+    }
+  }
+  if (want_B) {
+    const Matrix6T<T> Dt = Map::dtau_inv(rho_m);
+    const Matrix6T<T> A = Y.Ad();
+    const Matrix6T<T> Da = -(Dt * A);
+    const Matrix6T<T> Db = Dt * (A * f.Ad_h.cast<T>());
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) {
+        out->B(i, j) = value(Da(i, j));
+        out->B(i, 6 + j) = value(Db(i, j));
+      }
+  }
+  // (3.8) with its removable singularity at ρ − D̃z → 0 (|Qz| → 0).
+  // Dropped when below the rounding ν of ρ itself, blended in up to 2κν (as
+  // c above: no jump of the force).
+  if (w_norm(defect) > kKappa * nu) {
+    // Qz = Q(0, d) = (−k, d − Ad_{h⁻¹}k),  k = G⁻¹ Ad_{h⁻¹}ᵀ W₆ d.
+    const Vector6T<T> k = f.K.cast<T>() * d;
+    const Vector6T<T> ua = -k, ub = d - adjoint_action<T>(h_inv, k);
+    const Vector6T<T> Wua = W6.cwiseProduct(ua), Wub = W6.cwiseProduct(ub);
+    const T den = Wua.dot(ua) + Wub.dot(ub);
+    const Vector6T<T> Wdefect = W6.cwiseProduct(defect);
+    const T sd = sqrt(T(defect.dot(Wdefect)));
+    const T blend = smooth_switch(T(sd / T(kKappa * nu)));
+    const T num = defect.dot(grad);
+    const T coef = blend * num / den;
+    // (3.14): ρ and D̃z are O(|z|), their difference O(|z||Qz|), so the
+    // defect carries their absolute rounding ν, amplified by |∇̄Φ|/|Qz|²_W
+    // (a prestress: |∇̄Φ| ≈ T however small the motion).
+    // Inside the blend (1 < x < 2), σ(x) follows the defect's rounding too
+    // (δx = ν/(κν) = 1/κ): another σ'(x)/κ · |(ρ − D̃z)·∇̄Φ|/(Qz·WQz).
+    const double x_blend = value(sd) / (kKappa * nu);
+    const double coef_rounding = (value(blend) * nu * dual_norm(grad) +
+                                  smooth_switch_derivative(x_blend) / kKappa * abs_value(num)) /
+                                 value(den);
+    for (int i = 0; i < 6; ++i) {
+      out->rounding_a[i] = coef_rounding * abs_value(Wua[i]);
+      out->rounding_b[i] = coef_rounding * abs_value(Wub[i]);
+    }
+    if constexpr (kHand) {
+      if (J) {
+        const Matrix6x12& J_rho = jac->J_rho;
+        const Matrix6x12& J_grad = jac->J_grad;
+        const Matrix6x12& J_rhom = jac->J_rhom;
+        const Matrix6x12& J_q2 = jac->J_q2;
+        const Matrix6& Dinv_m = jac->Dinv_m;
+        // cᵀ ∂(ρ − D̃z)/∂z for a fixed vector c (file comment):
+        // cᵀJρ − q2ᵀ P(ρ_m, c) Jρ_m − (dτ⁻¹_{ρ_m}ᵀ c)ᵀ J_q2.
+        auto defect_row = [&](const Vector6& cvec) -> Row12 {
+          return cvec.transpose() * J_rho -
+                 (q2.transpose() * Map::dtau_inv_transpose_jacobian(rho_m, cvec)) * J_rhom -
+                 (Dinv_m.transpose() * cvec).transpose() * J_q2;
+        };
+        Matrix6x12 J_d;
+        J_d.leftCols<6>() = -f.Ad_h_inv;
+        J_d.rightCols<6>().setIdentity();
+        const Matrix6x12 J_k = f.K * J_d;
+        const Matrix6x12 J_ua = -J_k;
+        const Matrix6x12 J_ub = J_d - f.Ad_h_inv * J_k;
+        const Row12 J_den = 2 * (Wua.transpose() * J_ua + Wub.transpose() * J_ub);
+        const Row12 J_sd = defect_row(Wdefect) / sd;
+        const double db = smooth_switch_derivative(sd / (kKappa * nu)) / (kKappa * nu);
+        const Row12 J_num = defect_row(grad) + defect.transpose() * J_grad;
+        const Row12 J_coef = (num * db * J_sd + blend * J_num - coef * J_den) / den;
+        jac->force_a += Wua * J_coef + coef * f.W6.asDiagonal() * J_ua;
+        jac->force_b += Wub * J_coef + coef * f.W6.asDiagonal() * J_ub;
+      }
+    }
+    out->force_a += coef * Wua;
+    out->force_b += coef * Wub;
+    if (want_B) {
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) {
+          out->B(i, j) += value(blend) * value(defect[i]) * value(Wua[j]) / value(den);
+          out->B(i, 6 + j) += value(blend) * value(defect[i]) * value(Wub[j]) / value(den);
+        }
+    }
+  }
+  out->rho = rho;
+  out->gradient = grad;
+  out->energy_new = energy_new;
+}
+
+/// The same with the node maps computed here.
+template <typename Map, typename T>
+void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T<T>& zb,
+                    ElementTerms<T>* out, bool want_B, ElementJacobian* jac = nullptr) {
+  const bool J = jac != nullptr;
+  element_kernel<Map, T>(f, za, zb, node_maps<Map, T>(za, J), node_maps<Map, T>(zb, J), out,
+                         want_B, jac);
+}
+
+/// (3.9): s with ω × s = t(ζ) − v.
+template <typename Map, typename T>
+Vector3T<T> load_arm(const Vector6T<T>& zeta) {
+  if constexpr (std::is_same_v<Map, CayleyMap>) {
+    // t − v = (I − ω^/2)⁻¹ v − v = ½ ω × t.
+    return T(0.5) * CayleyMap::tau<T>(zeta).r;
+  } else {
+    // t − v = (b W + c W²) v = ω × (b v + c ω × v).
+    const Vector3T<T> w = zeta.template head<3>(), v = zeta.template tail<3>();
+    const auto k = detail::so3_coefficients(T(w.squaredNorm()));
+    return k.b * v + k.c * w.cross(v);
+  }
+}
+
+/// ∂t(ζ)/∂ζ of the translation t of τ(ζ): δt = ε_v − t × ε_ω, ε = dτ_ζ δζ.
+inline Eigen::Matrix<double, 3, 6> translation_jacobian(const Vector3& t, const Matrix6& dtau) {
+  return -hat3<double>(t) * dtau.topRows<3>() + dtau.bottomRows<3>();
+}
+
+/// ∂s/∂ζ of load_arm.
+template <typename Map>
+Eigen::Matrix<double, 3, 6> load_arm_jacobian(const Vector6& zeta, const Vector3& t,
+                                              const Matrix6& dtau) {
+  if constexpr (std::is_same_v<Map, CayleyMap>) {
+    return 0.5 * translation_jacobian(t, dtau);  // s = ½ t
+  } else {
+    // s = b v + c ω×v: ∂s/∂ω = 2(b' v + c' ω×v)ωᵀ − c v^, ∂s/∂v = b I + c ω^,
+    // b' = q₂ − c/2, c' = −q₃ (derivatives in θ²).
+    const Vector3 w = zeta.head<3>(), v = zeta.tail<3>();
+    const auto k = detail::so3_coefficients(w.squaredNorm());
+    const double db = k.q2 - 0.5 * k.c, dc = -k.q3;
+    Eigen::Matrix<double, 3, 6> out;
+    out.leftCols<3>() = 2 * (db * v + dc * w.cross(v)) * w.transpose() - k.c * hat3<double>(v);
+    out.rightCols<3>() = k.b * Matrix3::Identity() + k.c * hat3<double>(w);
+    return out;
+  }
+}
+
+/// f̄ of (3.9) for the spatial load (M, F) at pose g and increment ζ.
+template <typename Map, typename T>
+Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T>& zeta) {
+  const Vector3 M = g.R.transpose() * spatial.head<3>();
+  const Vector3 F = g.R.transpose() * spatial.tail<3>();
+  const Vector3T<T> s = load_arm<Map, T>(zeta);
+  return twist<T>(Vector3T<T>(M.cast<T>() + s.cross(F.cast<T>())), F.cast<T>());
+}
+
+/// Node terms of (3.4): M ζ/Δt − ½μ − ½ Ad_{τ(ζ)}ᵀ(μ + Δt f̄ − c M ζ), with
+/// (3.12)'s c = mass_damping; f̄ of (3.9) into *load_bar; the Jacobian
+/// ∂/∂ζ = diag(M)/Δt − ½ Ad_τᵀ (k̃ dτ_ζ + Δt ∂f̄/∂ζ − c diag(M)) if `jac`.
+template <typename Map, typename T>
+Vector6T<T> node_residual(const Vector6T<T>& z, const NodeMaps<T>& maps, const Vector6& M,
+                          const Vector6& mu, const Se3& g, const Vector6& spatial_load, double dt,
+                          double mass_damping, Vector6T<T>* load_bar, Matrix6* jac = nullptr) {
+  const Vector6T<T> fbar = body_load_bar<Map, T>(g, spatial_load, z);
+  Vector6T<T> kick = mu.cast<T>() + T(dt) * fbar;
+  if (mass_damping != 0) kick -= (mass_damping * M).cast<T>().cwiseProduct(z);  // (3.12)
+  const Se3T<T>& tau = maps.tau;
+  const Vector6T<T> r = (M / dt).cast<T>().cwiseProduct(z) - T(0.5) * mu.cast<T>() -
+                        T(0.5) * coadjoint<T>(tau, kick);
+  *load_bar = fbar;
+  if constexpr (std::is_same_v<T, double>) {
+    if (jac) {
+      const Matrix6& dtau = maps.dtau;
+      Matrix6 inner = coadjoint_matrix(kick) * dtau;
+      if (spatial_load.tail<3>().squaredNorm() != 0) {
+        const Vector3 F = g.R.transpose() * spatial_load.tail<3>();
+        inner.topRows<3>() -= dt * hat3<double>(F) * load_arm_jacobian<Map>(z, tau.r, dtau);
+      }
+      if (mass_damping != 0) inner -= (mass_damping * M).asDiagonal();
+      *jac = Matrix6((M / dt).asDiagonal()) - 0.5 * (tau.Ad().transpose() * inner);
+    }
+  }
+  return r;
+}
+
+/// The same with the node maps computed here.
+template <typename Map, typename T>
+Vector6T<T> node_residual(const Vector6T<T>& z, const Vector6& M, const Vector6& mu, const Se3& g,
+                          const Vector6& spatial_load, double dt, double mass_damping,
+                          Vector6T<T>* load_bar, Matrix6* jac = nullptr) {
+  return node_residual<Map, T>(z, node_maps<Map, T>(z, jac != nullptr), M, mu, g, spatial_load,
+                               dt, mass_damping, load_bar, jac);
+}
+
+/// (3.13) driven pin: X(ζ) r_v = R_τᵀ((s − t) × R_τ r_v), the rotational rows
+/// of Ad_τᵀ (s × F, F) for the reaction F = R_τ r_v (τ = τ(ζ) = (R_τ, t), s of (3.9)).
+template <typename Map, typename T>
+Vector3T<T> pin_arm_times(const Vector6T<T>& zeta, const Vector3T<T>& rv) {
+  const Se3T<T> tau = Map::tau(zeta);
+  const Vector3T<T> arm = load_arm<Map, T>(zeta) - tau.r;
+  return tau.R.transpose() * Vector3T<T>(arm.cross(Vector3T<T>(tau.R * rv)));
+}
+
+/// ∂(X(ζ) r_v)/∂ζ at fixed r_v: with ε = dτ_ζ δζ, q = R_τ r_v, p = (s − t) × q,
+/// δ(X r_v) = R_τᵀ[−q^ (∂s − ∂t) δζ + (p^ − (s − t)^ q^) ε_ω].
+template <typename Map>
+Eigen::Matrix<double, 3, 6> pin_arm_jacobian(const Vector6& zeta, const Vector3& rv) {
+  const Se3 tau = Map::tau(zeta);
+  const Matrix6 dtau = Map::dtau(zeta);
+  const Vector3 arm = load_arm<Map, double>(zeta) - tau.r;
+  const Vector3 q = tau.R * rv;
+  const Vector3 p = arm.cross(q);
+  const Matrix3 Q = hat3<double>(q);
+  const Eigen::Matrix<double, 3, 6> J_arm =
+      load_arm_jacobian<Map>(zeta, tau.r, dtau) - translation_jacobian(tau.r, dtau);
+  return tau.R.transpose() *
+         (-Q * J_arm + (hat3<double>(p) - hat3<double>(arm) * Q) * dtau.topRows<3>());
+}
+
+}  // namespace liebeam::detail::em
