@@ -20,6 +20,7 @@ find_package(Ceres 2.1 REQUIRED)              # libceres-dev
 find_package(tomlplusplus 3 REQUIRED)         # libtomlplusplus-dev
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 find_package(SndFile 1.0.28 REQUIRED)         # libsndfile1-dev (WAV output; cmake/FindSndFile.cmake)
+find_package(OpenMP COMPONENTS CXX)           # g++'s libgomp: element loops across threads (optional)
 
 set(LIEBEAM_WARNINGS -Wall -Wextra -Wpedantic)
 
@@ -38,6 +39,12 @@ target_include_directories(liebeam
 target_link_libraries(liebeam
   PUBLIC Eigen3::Eigen Ceres::ceres
   PRIVATE tomlplusplus::tomlplusplus SndFile::sndfile)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(liebeam PRIVATE OpenMP::OpenMP_CXX)
+  set(LIEBEAM_OPENMP_DEPENDENCY "find_dependency(OpenMP COMPONENTS CXX)")
+else()
+  set(LIEBEAM_OPENMP_DEPENDENCY "")
+endif()
 target_compile_features(liebeam PUBLIC cxx_std_20)
 target_compile_options(liebeam PRIVATE ${LIEBEAM_WARNINGS})
 set_target_properties(liebeam PROPERTIES POSITION_INDEPENDENT_CODE ON

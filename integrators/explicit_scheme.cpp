@@ -6,6 +6,8 @@
 #include <ceres/jet.h>
 #include <ceres/tiny_solver.h>
 
+#include "integrators/driven_pin.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -217,25 +219,14 @@ struct PinnedNodeFunction {
 
 /// The linear part v(ω) of a driven pin's twist: with x = Δt(ω, v), the step
 /// τ(x) must translate by t (body frame), whatever its rotation τ(Δtω, 0)_R,
-/// so x = τ⁻¹(τ(Δtω, 0)_R, t) (the rotational part of τ⁻¹ depends on R only,
-/// for both maps). Returns v and, if dv non-null, ∂v/∂ω (by a 3-Jet).
+/// so Δt v = translation_inverse(Δtω, t) (driven_pin.hpp; the rotational
+/// part of τ⁻¹ depends on R only, for both maps). Returns v and, if dv
+/// non-null, ∂v/∂ω = ∂(Δt v)/∂(Δt ω).
 template <typename Map>
 Vector3 driven_pin_velocity(const Vector3& w, const Vector3& t, double dt, Matrix3* dv) {
-  if (!dv) {
-    const Se3 rot = Map::tau(twist<double>(Vector3(dt * w), Vector3::Zero()));
-    return Map::tau_inv(Se3(rot.R, t)).template tail<3>() / dt;
-  }
-  using Jet = ceres::Jet<double, 3>;
-  Vector3T<Jet> wj;
-  for (int i = 0; i < 3; ++i) wj[i] = Jet(dt * w[i], i);
-  const Se3T<Jet> rot = Map::tau(twist<Jet>(wj, Vector3T<Jet>::Zero()));
-  const Vector6T<Jet> x = Map::tau_inv(Se3T<Jet>(rot.R, t.cast<Jet>()));
-  Vector3 v;
-  for (int i = 0; i < 3; ++i) {
-    v[i] = x[3 + i].a / dt;
-    dv->row(i) = x[3 + i].v.transpose();  // ∂(v_x/Δt)/∂(Δtω) = ∂v/∂ω
-  }
-  return v;
+  const Vector3 x_w = dt * w;
+  if (dv) *dv = detail::translation_inverse_jacobian<Map>(x_w, t);
+  return detail::translation_inverse<Map, double>(x_w, t) / dt;
 }
 
 /// Driven pin: ξ = (ω, v(ω)), the three rotational rows of (2.2).
@@ -496,7 +487,7 @@ bool ExplicitScheme<Map>::solve_driven(int a, const Vector6& p, const Se3& targe
 }
 
 template <typename Map>
-StepStatus ExplicitScheme<Map>::do_step() {
+StepStatus ExplicitScheme<Map>::do_step(double) {
   const Discretisation& d = discretisation();
   const double dt = options().dt;
   const double t = time();

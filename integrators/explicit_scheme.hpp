@@ -117,7 +117,8 @@ class ExplicitScheme final : public Integrator {
   Diagnostics diagnostics() const override;
 
  private:
-  StepStatus do_step() override;
+  /// h is always options().dt (no subdivision: the scheme is CFL-bounded).
+  StepStatus do_step(double h) override;
   void refresh_loads() override;
   /// Solves (2.2) at node a for ξ (in: initial guess, out: solution); p is
   /// the right-hand side with the mass-proportional term of ξ^{j−1} moved to it.

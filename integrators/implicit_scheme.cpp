@@ -1,15 +1,13 @@
 // Implicit average-strain Lie-group variational integrator: the discrete
 // Euler–Poincaré equations (3.2)–(3.4) of implicit_scheme.hpp, all nodes
-// solved together by Ceres.
+// solved together by the coupled-scheme solver (coupled_newton.hpp).
 
 #include "integrators/implicit_scheme.hpp"
 
-#include <malloc.h>
-
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
@@ -21,16 +19,6 @@ namespace liebeam {
 
 namespace {
 
-/// Ceres allocates its workspace on every Solve; glibc would serve the larger
-/// blocks by mmap/munmap each time. Once per process.
-void tune_malloc_once() {
-  static std::once_flag flag;
-  std::call_once(flag, [] {
-    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 128 * 1024 * 1024);
-  });
-}
-
 /// Which components of a node's ξ are unknown (and which rows of (3.2) kept).
 Vector6 support_mask(Support s) {
   switch (s) {
@@ -41,8 +29,6 @@ Vector6 support_mask(Support s) {
   return Vector6::Ones();
 }
 
-using detail::translation_inverse;
-
 }  // namespace
 
 template <typename Map>
@@ -51,26 +37,9 @@ struct ImplicitScheme<Map>::ElementTerms {
   Matrix6 Da, Db;
 };
 
-/// Before Ceres evaluates the residual blocks at a point (written to unknown_
-/// first), every element's terms there.
-template <typename Map>
-class ImplicitScheme<Map>::Prepare final : public ceres::EvaluationCallback {
- public:
-  explicit Prepare(ImplicitScheme* scheme) : scheme_(scheme) {}
-  void PrepareForEvaluation(bool evaluate_jacobians, bool) override {
-    const auto& u = scheme_->unknown_;
-    for (std::size_t e = 0; e < scheme_->element_terms_.size(); ++e)
-      scheme_->element_terms(static_cast<int>(e), u[e], u[e + 1], evaluate_jacobians,
-                             &scheme_->element_terms_[e]);
-  }
-
- private:
-  ImplicitScheme* scheme_;
-};
-
 template <typename Map>
 Vector6 ImplicitScheme<Map>::driven_twist(int a, const Vector3& w) const {
-  return detail::driven_pin_unknown<Map>(w, drive_d_[a], options().dt);
+  return detail::driven_pin_unknown<Map>(w, drive_d_[a], step_);
 }
 
 template <typename Map>
@@ -80,91 +49,22 @@ Vector6 ImplicitScheme<Map>::column_mask(int b) const {
   return support_mask(d.support(b));
 }
 
-/// The rows of node a, weighted by 𝕁^{−½}/m_a (the kinetic-energy norm: the
-/// weights do not change the Newton step of the square system, only the
-/// conditioning of Ceres' normal equations; weighting by the stopping test's
-/// per-node scales instead made them ill-conditioned on a stiff wire, Newton
-/// then converging only linearly), and their blocks in ξ_{a−1}, ξ_a, ξ_{a+1}.
-/// An end node's missing neighbour is the constant zero_ block.
 template <typename Map>
-class ImplicitScheme<Map>::NodeCost final : public ceres::SizedCostFunction<6, 6, 6, 6> {
- public:
-  NodeCost(const ImplicitScheme* scheme, int a) : scheme_(scheme), a_(a) {}
-
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    const Eigen::Map<const Vector6> xl(parameters[0]), x(parameters[1]), xr(parameters[2]);
-    std::array<Matrix6, 3> J;
-    double scale = 0;
-    const int N = static_cast<int>(scheme_->element_terms_.size());
-    const Vector6 r = scheme_->node_residual(
-        a_, scheme_->known_[a_], scheme_->known_scale_[a_], xl, x, xr, jacobians ? &scale : nullptr,
-        jacobians ? &J : nullptr, nullptr, a_ > 0 ? &scheme_->element_terms_[a_ - 1] : nullptr,
-        a_ < N ? &scheme_->element_terms_[a_] : nullptr);
-    // With the Jacobian Ceres is at an accepted iterate: keep the stopping
-    // test's value there (Stop then needs no residual pass of its own).
-    if (jacobians) scheme_->node_rel_[a_] = scheme_->node_relative(r, scale);
-    Eigen::Map<Vector6> res(residuals);
-    const Vector6& weight = scheme_->weight_[a_];
-    res = weight.cwiseProduct(r);
-    bool finite = r.allFinite();
-    if (jacobians) {
-      for (int k = 0; k < 3; ++k) {
-        if (!jacobians[k]) continue;
-        Eigen::Map<Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> block(jacobians[k]);
-        block = weight.asDiagonal() * J[k];
-        finite = finite && J[k].allFinite();
-      }
-    }
-    return finite;
-  }
-
- private:
-  const ImplicitScheme* scheme_;
-  int a_;
-};
-
-/// Ends the Ceres solve (whose own tolerances are off) once the scaled
-/// residual of the header is ≤ tolerance and Newton has reached round-off:
-/// either it is ≤ tolerance/100, or the last iteration reduced it by less than
-/// 10× (the floor). Quadratic convergence makes the extra iteration this
-/// sometimes costs cheap, and the momentum map then drifts by round-off only.
-/// Reads the per-node values NodeCost stored at Ceres' Jacobian evaluation of
-/// the current iterate (the state Ceres writes back every iteration).
-template <typename Map>
-class ImplicitScheme<Map>::Stop final : public ceres::IterationCallback {
- public:
-  explicit Stop(ImplicitScheme* scheme) : scheme_(scheme) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& it) override {
-    if (it.iteration == 0) previous_ = std::numeric_limits<double>::infinity();
-    rel_ = scheme_->evaluated_relative_residual(&worst_);
-    const double tol = scheme_->options().tolerance;
-    const bool stalled = it.iteration > 0 && rel_ > 0.1 * previous_;
-    previous_ = rel_;
-    if (stalled && rel_ > tol && scheme_->within_noise()) return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-    return done(rel_, tol, stalled) ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
-  }
-  static bool done(double rel, double tol, bool stalled) {
-    return rel <= 0.01 * tol || (rel <= tol && stalled);
-  }
-  /// The relative residual and worst node at the last callback's iterate.
-  double rel() const { return rel_; }
-  int worst() const { return worst_; }
-
- private:
-  ImplicitScheme* scheme_;
-  double previous_ = std::numeric_limits<double>::infinity();
-  double rel_ = std::numeric_limits<double>::infinity();
-  int worst_ = -1;
+struct ImplicitScheme<Map>::Snapshot {
+  std::vector<Se3> g;
+  std::vector<Vector6> xi, p, strain_rate, load;
+  std::vector<double> p_scale;
+  double dissipated, support_work, potential, work, work_prev;
+  bool first;
 };
 
 template <typename Map>
 ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions& initial,
                                     IntegratorOptions options)
     : Integrator(std::move(disc), options) {
-  tune_malloc_once();
   const Discretisation& d = discretisation();
   const int n = d.nodes(), N = d.elements();
+  step_ = options.dt;
   g_ = initial_poses(d.model(), initial.poses);
   xi_ = initial.twists(g_);
   if (static_cast<int>(xi_.size()) != n)
@@ -183,10 +83,17 @@ ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions
   g_next_ = g_;
   known_.assign(n, Vector6::Zero());
   known_scale_.assign(n, 0.0);
-  weight_.assign(n, Vector6::Zero());
   node_rel_.assign(n, 0.0);  // clamped nodes have no rows: 0
-  for (int a = 0; a < n; ++a)  // the kinetic-energy row weights 𝕁^{−½}/m_a (NodeCost)
+  node_scale_.assign(n, 0.0);
+  weight_.resize(n);
+  free_.resize(n);
+  for (int a = 0; a < n; ++a) {
+    // The kinetic-energy row weights 𝕁^{−½}/m_a (weighting by the stopping
+    // test's per-node scales instead made Ceres's normal equations
+    // ill-conditioned on a stiff wire).
     weight_[a] = inv_sqrt_inertia_.cwiseProduct(support_mask(d.support(a))) / d.node_length(a);
+    free_[a] = support_mask(d.support(a));  // a driven pin's tangent: its ω
+  }
   h_.resize(N);
   ell_eta_.resize(N);
   A_.resize(N);
@@ -208,54 +115,9 @@ ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions
   drive_d_.assign(n, Vector3::Zero());
   drive_target_ = g_;
 
-  // One Ceres problem for the whole run.
-  unknown_ = xi_;
+  unknown_ = unknown0_ = xi_;
   element_terms_.resize(N);
-  prepare_ = std::make_unique<Prepare>(this);
-  ceres::Problem::Options po;
-  po.enable_fast_removal = false;
-  po.evaluation_callback = prepare_.get();
-  problem_ = std::make_unique<ceres::Problem>(po);
-  problem_->AddParameterBlock(zero_.data(), 6);
-  problem_->SetParameterBlockConstant(zero_.data());
-  for (int a = 0; a < n; ++a) {
-    problem_->AddParameterBlock(unknown_[a].data(), 6);
-    if (d.support(a) == Support::kClamped) problem_->SetParameterBlockConstant(unknown_[a].data());
-    if (d.support(a) == Support::kPinned) {
-      if (d.model().motion(a))
-        problem_->SetManifold(unknown_[a].data(),
-                              new detail::DrivenPinManifold<Map>(&drive_d_[a], this->options().dt));
-      else
-        problem_->SetManifold(unknown_[a].data(), new ceres::SubsetManifold(6, {3, 4, 5}));
-    }
-  }
-  for (int a = 0; a < n; ++a) {
-    if (d.support(a) == Support::kClamped) continue;  // no rows
-    double* left = a > 0 ? unknown_[a - 1].data() : zero_.data();
-    double* right = a < N ? unknown_[a + 1].data() : zero_.data();
-    problem_->AddResidualBlock(new NodeCost(this, a), nullptr, left, unknown_[a].data(), right);
-  }
-  stop_ = std::make_unique<Stop>(this);
-  ceres::Solver::Options& so = solver_options_;
-  so.minimizer_type = ceres::TRUST_REGION;
-  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  so.initial_trust_region_radius = 1e30;  // μ ≈ 0: Newton steps
-  so.max_trust_region_radius = 1e30;
-  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  so.max_num_iterations = this->options().max_iterations;
-  so.function_tolerance = 0;  // the decision is Stop's
-  so.gradient_tolerance = 0;
-  so.parameter_tolerance = 0;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  so.num_threads = 1;
-  so.update_state_every_iteration = true;  // Stop reads unknown_
-  // The rows are already in the kinetic-energy norm; column scaling only costs
-  // a pass over Jᵀ J (−2 % Ir, N = 64) and, μ ≈ 0, does not change the step.
-  so.jacobi_scaling = false;
-  so.callbacks.push_back(stop_.get());
-  std::string why;
-  if (!so.IsValid(&why)) throw std::logic_error("implicit scheme: Ceres options: " + why);
+  solver_ = detail::make_coupled_solver(options.solver, *this);
 }
 
 template <typename Map>
@@ -270,7 +132,7 @@ Vector6 ImplicitScheme<Map>::element_stress(int e, const Vector6& ell_eta_next,
   Vector6 sigma = d.stress(e, eta_bar);
   if (magnitude) *magnitude = stress_magnitude(e, eta_bar);
   if (damped_) {
-    const double k = 1 / (l * options().dt);  // η̇ = (η^{j+1} − η^j)/Δt
+    const double k = 1 / (l * step_);  // η̇ = (η^{j+1} − η^j)/Δt
     sigma += viscous_.cwiseProduct(k * (ell_eta_next - ell_eta_[e]));
     if (magnitude) *magnitude += viscous_.cwiseProduct(k * (ell_eta_next.cwiseAbs() + ell_eta_[e].cwiseAbs()));
   }
@@ -298,7 +160,7 @@ void ImplicitScheme<Map>::update_strains() {
 template <typename Map>
 void ImplicitScheme<Map>::element_terms(int e, const Vector6& xa, const Vector6& xb, bool jac,
                                         ElementTerms* out) const {
-  const double dt = options().dt;
+  const double dt = step_;
   const Vector6 x = dt * xa, y = dt * xb;
   const Se3 H = Map::tau(Vector6(-x)) * h_[e] * Map::tau(y);
   const Vector6 le = Map::tau_inv(H);
@@ -317,7 +179,7 @@ Vector6 ImplicitScheme<Map>::node_residual(int a, const Vector6& known, double k
                                            const ElementTerms* left, const ElementTerms* right) const {
   const Discretisation& d = discretisation();
   const int N = d.elements();
-  const double dt = options().dt;
+  const double dt = step_;
   const double m = d.node_length(a);
   const Vector6 w = inv_sqrt_inertia_.cwiseProduct(support_mask(d.support(a)));
   auto norm = [&](const Vector6& v) { return w.cwiseProduct(v).norm(); };
@@ -376,29 +238,6 @@ Vector6 ImplicitScheme<Map>::node_residual(int a, const Vector6& known, double k
 }
 
 template <typename Map>
-double ImplicitScheme<Map>::relative_residual(int* worst) {
-  const Discretisation& d = discretisation();
-  const int n = d.nodes(), N = d.elements();
-  // A node whose terms are tiny next to the others' (nearly at rest, unstressed)
-  // keeps a floor of 1e-10 of the largest known scale, as the generic path does.
-  double worst_rel = 0;
-  *worst = -1;
-  for (int a = 0; a < n; ++a) {
-    if (d.support(a) == Support::kClamped) continue;
-    double s = 0;
-    const Vector6 r = node_residual(a, known_[a], known_scale_[a], a > 0 ? unknown_[a - 1] : zero_,
-                                    unknown_[a],
-                                    a < N ? unknown_[a + 1] : zero_, &s, nullptr);
-    const double rel = node_relative(r, s);
-    if (!(rel <= worst_rel)) {
-      worst_rel = rel;
-      *worst = a;
-    }
-  }
-  return worst_rel;
-}
-
-template <typename Map>
 double ImplicitScheme<Map>::node_relative(const Vector6& r, double scale) const {
   const double num = inv_sqrt_inertia_.cwiseProduct(r).norm();
   const double den = std::max(scale, 1e-10 * max_known_scale_);
@@ -407,47 +246,111 @@ double ImplicitScheme<Map>::node_relative(const Vector6& r, double scale) const 
 }
 
 template <typename Map>
-double ImplicitScheme<Map>::evaluated_relative_residual(int* worst) const {
+std::pair<double, int> ImplicitScheme<Map>::relative_residual() const {
+  // A node whose terms are tiny next to the others' (nearly at rest, unstressed)
+  // keeps a floor of 1e-10 of the largest known scale (node_relative), as the
+  // generic path does.
   const Discretisation& d = discretisation();
   double worst_rel = 0;
-  *worst = -1;
+  int worst = -1;
   for (int a = 0; a < d.nodes(); ++a) {
     if (d.support(a) == Support::kClamped) continue;
     if (!(node_rel_[a] <= worst_rel)) {
       worst_rel = node_rel_[a];
-      *worst = a;
+      worst = a;
     }
   }
-  return worst_rel;
+  return {worst_rel, worst};
 }
 
 template <typename Map>
-bool ImplicitScheme<Map>::within_noise() const {
+void ImplicitScheme<Map>::set_point(std::span<const Vector6> u) {
+  const Discretisation& d = discretisation();
+  for (int a = 0; a < d.nodes(); ++a) {
+    if (d.support(a) == Support::kClamped)
+      unknown_[a] = unknown0_[a];
+    else if (d.support(a) == Support::kPinned && d.model().motion(a))
+      unknown_[a] = driven_twist(a, Vector3(unknown0_[a].head<3>() + u[a].head<3>()));
+    else
+      unknown_[a] = unknown0_[a] + u[a].cwiseProduct(free_[a]);
+  }
+}
+
+template <typename Map>
+void ImplicitScheme<Map>::tangent_blocks(int a, std::array<Matrix6, 3>* jac) const {
+  const Discretisation& d = discretisation();
+  const int N = d.elements();
+  for (int k = 0; k < 3; ++k) {
+    const int b = a - 1 + k;
+    if (b < 0 || b > N) continue;
+    if (d.support(b) == Support::kPinned && d.model().motion(b)) {
+      // ξ_b = (ω, v(ω)), v = translation_inverse(Δtω, d)/Δt: ∂v/∂ω at Δtω.
+      (*jac)[k] = detail::driven_pin_columns(
+          (*jac)[k], detail::translation_inverse_jacobian<Map>(
+                         Vector3(step_ * unknown_[b].head<3>()), drive_d_[b]));
+    }
+  }
+}
+
+template <typename Map>
+bool ImplicitScheme<Map>::evaluate(std::span<Vector6> r, detail::BlockTridiagonal* J) {
+  const Discretisation& d = discretisation();
+  const int n = d.nodes(), N = d.elements();
+  for (int e = 0; e < N; ++e)
+    element_terms(e, unknown_[e], unknown_[e + 1], J != nullptr, &element_terms_[e]);
+  bool finite = true;
+  for (int a = 0; a < n; ++a) {
+    double scale = 0;
+    std::array<Matrix6, 3> jac;
+    r[a] = node_residual(a, known_[a], known_scale_[a], a > 0 ? unknown_[a - 1] : zero_, unknown_[a],
+                         a < N ? unknown_[a + 1] : zero_, &scale, J ? &jac : nullptr, nullptr,
+                         a > 0 ? &element_terms_[a - 1] : nullptr,
+                         a < N ? &element_terms_[a] : nullptr);
+    node_rel_[a] = node_relative(r[a], scale);
+    node_scale_[a] = scale;
+    finite = finite && r[a].allFinite();
+    if (J) {
+      tangent_blocks(a, &jac);
+      J->lower[a] = jac[0];
+      J->diag[a] = jac[1];
+      J->upper[a] = jac[2];
+      finite = finite && jac[0].allFinite() && jac[1].allFinite() && jac[2].allFinite();
+    }
+  }
+  return finite;
+}
+
+template <typename Map>
+bool ImplicitScheme<Map>::noise_test() const {
   const Discretisation& d = discretisation();
   const int n = d.nodes(), N = d.elements();
   constexpr double eps = std::numeric_limits<double>::epsilon();
   constexpr double kNoiseFactor = 4;
   double max_scale = 0;
   for (int a = 0; a < n; ++a) max_scale = std::max(max_scale, known_scale_[a]);
+  bool ok = true;
   for (int a = 0; a < n; ++a) {
-    if (d.support(a) == Support::kClamped) continue;
     double s = 0;
     std::array<Matrix6, 3> J;
     const Vector6 r = node_residual(a, known_[a], known_scale_[a], a > 0 ? unknown_[a - 1] : zero_,
                                     unknown_[a], a < N ? unknown_[a + 1] : zero_, &s, &J);
-    // ν_a: the change of R_a when every unknown moves by one ulp.
-    Vector6 change = Vector6::Zero();
-    for (int k = 0; k < 3; ++k) {
-      const int b = a - 1 + k;
-      if (b < 0 || b > N) continue;
-      const Vector6 ulp = eps * (unknown_[b].cwiseAbs().array() + unknown_[b].norm()).matrix();
-      change += J[k].cwiseAbs() * ulp;
+    if (d.support(a) != Support::kClamped) {
+      // ν_a: the change of R_a when every unknown moves by one ulp.
+      Vector6 change = Vector6::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const int b = a - 1 + k;
+        if (b < 0 || b > N) continue;
+        const Vector6 ulp = eps * (unknown_[b].cwiseAbs().array() + unknown_[b].norm()).matrix();
+        change += J[k].cwiseAbs() * ulp;
+      }
+      const double noise = inv_sqrt_inertia_.cwiseProduct(change).norm();
+      const double bound =
+          options().tolerance * std::max(s, 1e-10 * max_scale) + kNoiseFactor * noise;
+      if (!(inv_sqrt_inertia_.cwiseProduct(r).norm() <= bound)) ok = false;
     }
-    const double noise = inv_sqrt_inertia_.cwiseProduct(change).norm();
-    const double bound = options().tolerance * std::max(s, 1e-10 * max_scale) + kNoiseFactor * noise;
-    if (!(inv_sqrt_inertia_.cwiseProduct(r).norm() <= bound)) return false;
+    if (!ok) return false;
   }
-  return true;
+  return ok;
 }
 
 template <typename Map>
@@ -477,9 +380,11 @@ Eigen::VectorXd ImplicitScheme<Map>::residual_and_jacobian(std::span<const Vecto
 }
 
 template <typename Map>
-StepStatus ImplicitScheme<Map>::do_step() {
+StepStatus ImplicitScheme<Map>::do_step(double h) {
   const Discretisation& d = discretisation();
-  const double dt = options().dt;
+  if (h != step_) solver_->invalidate();  // the Jacobian depends on Δt
+  step_ = h;
+  const double dt = h;
   const double t = time();
   const int n = d.nodes(), N = d.elements();
   // (3.2): known part p^j + Δt f^j (load_ holds the spatial load at t_j).
@@ -489,55 +394,41 @@ StepStatus ImplicitScheme<Map>::do_step() {
     known_scale_[a] =
         p_scale_[a] +
         inv_sqrt_inertia_.cwiseProduct(support_mask(d.support(a))).cwiseProduct(f).norm();
-    unknown_[a] = xi_[a];  // initial guess: the previous step's twist
+    unknown0_[a] = xi_[a];  // initial guess: the previous step's twist
     if (const EndMotion* motion = d.model().motion(a)) {
       drive_target_[a] = motion->pose(initial_pose_[a], t + dt);
-      if (d.support(a) == Support::kClamped) {  // the whole ξ is known (a constant block)
-        unknown_[a] = Map::tau_inv(Se3(g_[a].inverse() * drive_target_[a])) / dt;
-      } else {  // pinned: ξ = (ω, v(ω)) on DrivenPinManifold
+      if (d.support(a) == Support::kClamped) {  // the whole ξ is known
+        unknown0_[a] = Map::tau_inv(Se3(g_[a].inverse() * drive_target_[a])) / dt;
+      } else {  // pinned: ξ = (ω, v(ω))
         drive_d_[a] = g_[a].R.transpose() * (drive_target_[a].r - g_[a].r);
-        unknown_[a] = driven_twist(a, Vector3(xi_[a].head<3>()));
+        unknown0_[a] = driven_twist(a, Vector3(xi_[a].head<3>()));
       }
     }
   }
   max_known_scale_ = *std::max_element(known_scale_.begin(), known_scale_.end());
   StepStatus status;
-  int worst = -1;
-  double rel = 0;
-  int iterations = 0;
-  {
-    // Iteration 0 of Ceres evaluates the initial guess; Stop ends the solve
-    // there if it already passes (the residual and Jacobian it costs replace
-    // a separate residual pass).
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver_options_, problem_.get(), &summary);
-    status.solve_seconds = summary.total_time_in_seconds;
-    // summary.iterations starts with iteration 0 (the initial guess).
-    iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);
-    if (summary.termination_type == ceres::USER_SUCCESS) {  // Stop's test at the final iterate
-      rel = stop_->rel();
-      worst = stop_->worst();
-    } else {
-      rel = relative_residual(&worst);
-    }
-    if (!(rel <= options().tolerance) && !within_noise()) {
-      std::ostringstream os;
-      os.precision(3);
-      os << "implicit solve: node " << worst << " relative residual " << rel << " > tolerance "
-         << options().tolerance << " after " << iterations << " iterations (t = " << t
-         << " s; ceres: " << ceres::TerminationTypeToString(summary.termination_type) << ": "
-         << summary.message << ")";
-      status.converged = false;
-      status.max_iterations = iterations;
-      status.max_residual = rel;
-      status.worst_node = worst;
-      status.message = os.str();
-      return status;  // state unchanged
-    }
+  detail::CoupledSolveOptions so;
+  so.tolerance = options().tolerance;
+  so.max_iterations = options().max_iterations;
+  so.reuse_jacobian = options().reuse_jacobian;
+  // Go on below the tolerance while Newton still gains: the momentum map
+  // then drifts by round-off only (header, stopping test).
+  so.stop_fraction = 0.01;
+  const auto start = std::chrono::steady_clock::now();
+  const detail::CoupledSolveReport rep = solver_->solve(*this, so);
+  status.solve_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  status.max_iterations = status.iterations = rep.iterations;
+  status.max_residual = rep.relative_residual;
+  status.worst_node = rep.worst_node;
+  if (!rep.converged) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "implicit solve: " << rep.message << " (t = " << t << " s, dt = " << dt << " s)";
+    status.converged = false;
+    status.message = os.str();
+    return status;  // state unchanged
   }
-  status.max_iterations = iterations;
-  status.max_residual = rel;
-  status.worst_node = worst;
 
   // Commit: g^{j+1} = g^j τ(Δt ξ^j); kinetic part of p^{j+1} (3.3), formed as
   // Ad_{τ(x)}ᵀ dτ⁻¹_xᵀ(m𝕁ξ) = dτ⁻¹_{−x}ᵀ(m𝕁ξ) (identity (1); the momentum map
@@ -549,7 +440,7 @@ StepStatus ImplicitScheme<Map>::do_step() {
     Vector6 reaction;
     node_residual(a, known_[a], known_scale_[a], a > 0 ? unknown_[a - 1] : zero_, unknown_[a],
                   a < N ? unknown_[a + 1] : zero_, nullptr, nullptr, &reaction);
-    const Vector6 mean = steps() == 0 ? Vector6(0.5 * unknown_[a]) : Vector6(0.5 * (xi_[a] + unknown_[a]));
+    const Vector6 mean = first_ ? Vector6(0.5 * unknown_[a]) : Vector6(0.5 * (xi_[a] + unknown_[a]));
     support_work_ -= reaction.dot(mean);
   }
   for (int a = 0; a < n; ++a) {
@@ -571,7 +462,7 @@ StepStatus ImplicitScheme<Map>::do_step() {
   // σ^{j+½} from the relative poses of the solve, V(η̄^{j+½}) for (3.5), and
   // the dissipation (3.7).
   double V = 0, D = 0;
-  const bool first = steps() == 0;
+  const bool first = first_;
   for (int e = 0; e < N; ++e) {
     const double l = d.element_length(e);
     const Se3 H = Map::tau(Vector6(-dt * unknown_[e])) * h_[e] * Map::tau(Vector6(dt * unknown_[e + 1]));
@@ -628,7 +519,46 @@ StepStatus ImplicitScheme<Map>::do_step() {
     if (!d.model().motion(a)) p_[a] = p_[a].cwiseProduct(support_mask(d.support(a)));
     p_scale_[a] = s;
   }
+  first_ = false;
   return status;
+}
+
+template <typename Map>
+void ImplicitScheme<Map>::save_state() {
+  if (!snapshot_) snapshot_ = std::make_unique<Snapshot>();
+  Snapshot& s = *snapshot_;
+  s.g = g_;
+  s.xi = xi_;
+  s.p = p_;
+  s.strain_rate = strain_rate_;
+  s.load = load_;
+  s.p_scale = p_scale_;
+  s.dissipated = dissipated_;
+  s.support_work = support_work_;
+  s.potential = potential_;
+  s.work = work_;
+  s.work_prev = work_prev_;
+  s.first = first_;
+}
+
+template <typename Map>
+void ImplicitScheme<Map>::restore_state() {
+  if (!snapshot_) return;
+  const Snapshot& s = *snapshot_;
+  g_ = s.g;
+  xi_ = s.xi;
+  p_ = s.p;
+  strain_rate_ = s.strain_rate;
+  load_ = s.load;
+  p_scale_ = s.p_scale;
+  dissipated_ = s.dissipated;
+  support_work_ = s.support_work;
+  potential_ = s.potential;
+  work_ = s.work;
+  work_prev_ = s.work_prev;
+  first_ = s.first;
+  update_strains();
+  solver_->invalidate();
 }
 
 template <typename Map>

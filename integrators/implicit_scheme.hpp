@@ -109,13 +109,12 @@
 ///       once per process (Ceres allocates its workspace on every Solve; without
 ///       this each allocation is an mmap/munmap pair).
 
-#include <ceres/ceres.h>
-
 #include <array>
 #include <memory>
 #include <span>
 #include <vector>
 
+#include "integrators/coupled_newton.hpp"
 #include "liebeam/integrator.hpp"
 
 namespace liebeam {
@@ -164,7 +163,7 @@ class ImplicitBeamLagrangian {
 
 /// The implicit scheme for retraction Map.
 template <typename Map>
-class ImplicitScheme final : public Integrator {
+class ImplicitScheme final : public Integrator, private detail::CoupledSystem {
  public:
   ImplicitScheme(Discretisation disc, const InitialConditions& initial, IntegratorOptions options);
   ~ImplicitScheme() override;
@@ -188,8 +187,7 @@ class ImplicitScheme final : public Integrator {
   /// 𝕁^{−½}-norm sum `known_scale`), the sum of all its terms' 𝕁^{−½}-norms
   /// (its round-off scale) and, if `jac` is non-null, ∂R_a/∂ξ_{a−1}, ∂R_a/∂ξ_a,
   /// ∂R_a/∂ξ_{a+1} (missing neighbours: zero). Constrained rows and columns
-  /// are zeroed. Used by the Ceres cost functions and the stopping test.
-  /// With `left`/`right` (element a−1 / a at these ξ), their terms are reused.
+  /// are zeroed. With `left`/`right` (element a−1 / a at these ξ), their terms are reused.
   struct ElementTerms;
   Vector6 node_residual(int a, const Vector6& known, double known_scale, const Vector6& xi_left,
                         const Vector6& xi, const Vector6& xi_right, double* scale,
@@ -198,21 +196,37 @@ class ImplicitScheme final : public Integrator {
   /// Element e's stress σ_e^{j+½} (3.6), its round-off scale and, with `jac`,
   /// ∂(ℓη^{j+1})/∂ξ_e, ∂/∂ξ_{e+1} (3.4), for ξ_e = xa, ξ_{e+1} = xb.
   void element_terms(int e, const Vector6& xa, const Vector6& xb, bool jac, ElementTerms* out) const;
-  /// (ω, v(ω)) of a pinned node with prescribed position (detail::DrivenPinManifold, driven_pin.hpp).
+  /// (ω, v(ω)) of a pinned node with prescribed position (driven_pin.hpp).
   Vector6 driven_twist(int a, const Vector3& w) const;
-  /// Which components of node b's ξ are unknowns seen by Ceres: the support
-  /// mask, except that a driven pin's v follows its ω (all six).
+  /// Which components of node b's ξ the Jacobian blocks keep: the support
+  /// mask, except that a driven pin's v follows its ω (all six, before the
+  /// chain to its tangent coordinate ω).
   Vector6 column_mask(int b) const;
 
-  StepStatus do_step() override;
+  // Integrator.
+  StepStatus do_step(double h) override;
   void refresh_loads() override;
-  /// max_a ‖𝕁^{−½}R_a‖ / scale_a at unknown_ (and that node): one residual pass.
-  double relative_residual(int* worst);
+  bool supports_subdivision() const override { return true; }
+  void save_state() override;
+  void restore_state() override;
+
+  // detail::CoupledSystem: the rows (3.2) in the tangent coordinates u_a of
+  // ξ_a = ξ⁰_a + u_a (free), (ω⁰ + u_ω, 0) (pinned), (ω⁰ + u_ω, v(ω⁰ + u_ω))
+  // (driven pin), none (clamped).
+  int nodes() const override { return discretisation().nodes(); }
+  const Vector6& free_components(int a) const override { return free_[a]; }
+  void set_point(std::span<const Vector6> u) override;
+  bool evaluate(std::span<Vector6> r, detail::BlockTridiagonal* J) override;
+  const Vector6& row_weight(int a) const override { return weight_[a]; }
+  double residual_scale() const override { return max_known_scale_; }
+  std::pair<double, int> relative_residual() const override;
+  double node_scale(int a) const override {
+    return std::max(node_scale_[a], 1e-10 * max_known_scale_);
+  }
+  bool within_noise() override { return noise_test(); }
+
   /// ‖𝕁^{−½}R_a‖ / max(scale_a, 1e-10 max_known_scale_) (∞ for 0/0 ≠ 0 and NaN).
   double node_relative(const Vector6& r, double scale) const;
-  /// max_a node_rel_[a] and that node (−1 if none): relative_residual() at
-  /// the iterate of Ceres' last Jacobian evaluation.
-  double evaluated_relative_residual(int* worst) const;
   /// σ_e^{j+½} of (3.6) (λ̄ + Kelvin–Voigt) for ℓ_e η_e^{j+1} = ell_eta_next;
   /// its round-off scale in *magnitude if non-null.
   Vector6 element_stress(int e, const Vector6& ell_eta_next, Vector6* magnitude) const;
@@ -222,13 +236,11 @@ class ImplicitScheme final : public Integrator {
   /// ‖𝕁^{−½}R_a‖ ≤ tolerance · scale_a + 4 ν_a, ν_a = ‖𝕁^{−½} Σ_b |∂R_a/∂ξ_b| δξ_b‖,
   /// δξ_b = ε(|ξ_b| + ‖ξ_b‖): what one ulp of the unknowns changes (on a stiff
   /// wire at large Δt the coupling Δt²ℂ/ℓ² makes it the floor).
-  bool within_noise() const;
+  bool noise_test() const;
+  /// The tangent-coordinate blocks of node a from node_residual's blocks.
+  void tangent_blocks(int a, std::array<Matrix6, 3>* jac) const;
   /// From g_: h_e, ℓη_e, A_e, B_e.
   void update_strains();
-
-  class NodeCost;
-  class Stop;
-  class Prepare;
 
   std::vector<Se3> g_, g_next_;
   std::vector<Vector6> xi_;
@@ -240,16 +252,13 @@ class ImplicitScheme final : public Integrator {
   std::vector<double> known_scale_;
   /// max_a known_scale_[a] (the floor of the relative residual), this step.
   double max_known_scale_ = 0;
-  /// Relative residual of each node at the last point where Ceres evaluated
-  /// the Jacobian, i.e. at its current iterate (Ceres evaluates Jacobians at
-  /// accepted points only): Stop reads these instead of a residual pass of
-  /// its own. Written by NodeCost::Evaluate (const; num_threads = 1).
-  mutable std::vector<double> node_rel_;
-  /// Every element's terms at the point Ceres is about to evaluate (Prepare):
-  /// each element enters two nodes' rows, computed once.
+  /// Relative residual of each node at the last evaluate() and its scale.
+  std::vector<double> node_rel_, node_scale_;
+  /// Every element's terms at the current iterate: each element enters two
+  /// nodes' rows, computed once.
   std::vector<ElementTerms> element_terms_;
-  /// Row weights of the Ceres residuals for the current step.
-  std::vector<Vector6> weight_;
+  /// Row weights 𝕁^{−½}/m_a (the kinetic-energy norm) and tangent components.
+  std::vector<Vector6> weight_, free_;
   /// Per element at step j: h_e, ℓ_e η_e^j, A_e, B_e.
   std::vector<Se3> h_;
   std::vector<Vector6> ell_eta_;
@@ -274,15 +283,20 @@ class ImplicitScheme final : public Integrator {
   Vector6 inv_sqrt_inertia_ = Vector6::Ones();
   double potential_ = 0;
   double work_ = 0, work_prev_ = 0;
+  /// Size of the step being solved (options().dt, or a part of it).
+  double step_ = 0;
+  /// No step taken yet (the first step's centred sums take half a step).
+  bool first_ = true;
 
-  /// Ceres: parameter blocks are unknown_[a] (never reallocated) and zero_, a
-  /// constant block standing for the missing neighbour of an end node.
-  std::vector<Vector6> unknown_;
+  /// The iterate ξ, its initial guess ξ⁰, and the zero twist standing for an
+  /// end node's missing neighbour.
+  std::vector<Vector6> unknown_, unknown0_;
   Vector6 zero_ = Vector6::Zero();
-  std::unique_ptr<Prepare> prepare_;
-  std::unique_ptr<ceres::Problem> problem_;
-  std::unique_ptr<Stop> stop_;
-  ceres::Solver::Options solver_options_;
+
+  /// What save_state keeps (a subdivided step that fails is rolled back).
+  struct Snapshot;
+  std::unique_ptr<Snapshot> snapshot_;
+  std::unique_ptr<detail::CoupledSolver> solver_;
 };
 
 /// Builds the scheme for options.map (called by make_integrator, which has

@@ -55,7 +55,9 @@
 ///                 length) to velocity (not with twists)
 ///   [integrator]  scheme = "explicit" | "implicit" | "energy-momentum", map = "cayley" | "exp" (default "cayley"),
 ///                 dt = 1e-4, duration (required), tolerance = 1e-13,
-///                 max_iterations = 20, allow_unstable_time_step = false
+///                 max_iterations = 20, allow_unstable_time_step = false,
+///                 solver = "newton" | "ceres", reuse_jacobian = true,
+///                 max_subdivisions = 6 (0 … 30), threads = 1
 ///   [output]      dir = "out", every = 1
 ///   [static]      map = "exp" | "cayley" (default "exp"; not [integrator].map),
 ///                 load_steps = 10, tolerance = 1e-12, max_iterations = 50,
@@ -146,7 +148,8 @@ const Schema& schema() {
                         "mode_velocity", values({"mode", "amplitude", "direction"})));
     r.children.emplace_back("integrator",
                             values({"scheme", "map", "dt", "duration", "tolerance",
-                                    "max_iterations", "allow_unstable_time_step"}));
+                                    "max_iterations", "allow_unstable_time_step", "solver",
+                                    "reuse_jacobian", "max_subdivisions", "threads"}));
     r.children.emplace_back("output", values({"dir", "every"}));
     r.children.emplace_back(
         "string", with(values({"length", "elements", "diameter", "density", "young", "poisson",
@@ -1036,6 +1039,12 @@ IntegratorOptions read_integrator(const View& v, double* duration, bool need_dur
   o.max_iterations =
       static_cast<int>(v.integer_in("max_iterations", o.max_iterations, 1, 1'000'000));
   o.allow_unstable_time_step = v.boolean_or("allow_unstable_time_step", false);
+  const std::string solver = v.choice("solver", "newton", {"newton", "ceres"});
+  if (!parse_solver(solver, &o.solver)) v.violates("solver", "a known solver");
+  o.reuse_jacobian = v.boolean_or("reuse_jacobian", o.reuse_jacobian);
+  o.max_subdivisions =
+      static_cast<int>(v.integer_in("max_subdivisions", o.max_subdivisions, 0, 30));
+  o.threads = static_cast<int>(v.integer_in("threads", o.threads, 1, 1024));
   library_check(v.where(), [&] { o.validate(); });
   return o;
 }

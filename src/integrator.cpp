@@ -1,5 +1,6 @@
 #include "liebeam/integrator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -28,6 +29,19 @@ bool parse_scheme(const std::string& s, Scheme* out) {
   return false;
 }
 
+const char* to_string(NonlinearSolver s) {
+  return s == NonlinearSolver::kCeres ? "ceres" : "newton";
+}
+
+bool parse_solver(const std::string& s, NonlinearSolver* out) {
+  for (NonlinearSolver k : {NonlinearSolver::kNewton, NonlinearSolver::kCeres})
+    if (s == to_string(k)) {
+      *out = k;
+      return true;
+    }
+  return false;
+}
+
 void IntegratorOptions::validate() const {
   auto fail = [](const std::string& m) { throw std::invalid_argument(m); };
   std::ostringstream os;
@@ -41,6 +55,14 @@ void IntegratorOptions::validate() const {
   }
   if (max_iterations < 1) {
     os << "max_iterations = " << max_iterations << " violates max_iterations >= 1";
+    fail(os.str());
+  }
+  if (max_subdivisions < 0 || max_subdivisions > 30) {
+    os << "max_subdivisions = " << max_subdivisions << " violates 0 <= max_subdivisions <= 30";
+    fail(os.str());
+  }
+  if (threads < 1) {
+    os << "threads = " << threads << " violates threads >= 1";
     fail(os.str());
   }
 }
@@ -61,8 +83,64 @@ StepFailure::StepFailure(long step, StepStatus status)
 Integrator::Integrator(Discretisation disc, IntegratorOptions options)
     : disc_(std::move(disc)), options_(options) {}
 
+namespace {
+/// Folds the status of a sub-step into that of the whole step.
+void merge(StepStatus* total, const StepStatus& s) {
+  total->max_iterations = std::max(total->max_iterations, s.max_iterations);
+  total->iterations += s.iterations;
+  total->subdivisions += s.subdivisions;
+  total->solve_seconds += s.solve_seconds;
+  if (!(s.max_residual <= total->max_residual)) {
+    total->max_residual = s.max_residual;
+    total->worst_node = s.worst_node;
+  }
+}
+}  // namespace
+
+StepStatus Integrator::subdivide(double h, int depth) {
+  StepStatus total;
+  total.subdivisions = 1;
+  const double half = 0.5 * h;
+  for (int k = 0; k < 2; ++k) {
+    StepStatus s = do_step(half);
+    if (!s.converged && depth > 1) {
+      s = subdivide(half, depth - 1);  // its message is complete
+    } else if (!s.converged) {
+      std::ostringstream os;
+      os.precision(4);
+      os << s.message << "; subdivided down to dt = " << half << " s at t = " << time()
+         << " s (max_subdivisions = " << options_.max_subdivisions << ") without convergence";
+      s.message = os.str();
+    }
+    if (!s.converged) {
+      merge(&total, s);
+      total.converged = false;
+      total.message = s.message;
+      return total;
+    }
+    sub_time_ += half;
+    merge(&total, s);
+  }
+  return total;
+}
+
 const StepStatus& Integrator::step() {
-  StepStatus s = do_step();
+  StepStatus s = do_step(options_.dt);
+  if (!s.converged && options_.max_subdivisions > 0 && supports_subdivision()) {
+    save_state();
+    StepStatus sub = subdivide(options_.dt, options_.max_subdivisions);
+    sub_time_ = 0;
+    if (!sub.converged) {
+      restore_state();
+      std::ostringstream os;
+      os.precision(4);
+      os << sub.message << "; try integrator.dt below " << options_.dt * std::ldexp(1.0, -options_.max_subdivisions)
+         << " s or a larger max_subdivisions";
+      sub.message = os.str();
+      throw StepFailure(steps_, std::move(sub));
+    }
+    s = std::move(sub);
+  }
   if (!s.converged) throw StepFailure(steps_, std::move(s));
   ++steps_;
   last_status_ = std::move(s);

@@ -68,7 +68,8 @@ RunResult run(Integrator& integrator, const RunOptions& options,
       const StepStatus& s = integrator.step();
       result.max_iterations = std::max(result.max_iterations, s.max_iterations);
       result.max_residual = std::max(result.max_residual, s.max_residual);
-      result.total_iterations += s.max_iterations;
+      result.total_iterations += s.iterations;
+      result.subdivisions += s.subdivisions;
       result.solve_seconds += s.solve_seconds;
     } catch (const StepFailure& f) {
       result.failed = true;

@@ -228,12 +228,14 @@ std::string summary_with_status(const Integrator& integrator, const EnergyMonito
             sub("linear_max_abs_change", json_number(monitor.linear_max_abs_change())) +
             sub("angular_max_abs_change", json_number(monitor.angular_max_abs_change()), true) +
             "  }");
-  field("solver", "{\n" + sub("tolerance", json_number(o.tolerance)) +
+  field("solver", "{\n" + sub("name", std::string("\"") + to_string(o.solver) + "\"") +
+                      sub("tolerance", json_number(o.tolerance)) +
                       sub("max_residual", json_number(result.max_residual)) +
                       sub("max_iterations", std::to_string(result.max_iterations)) +
                       sub("mean_iterations_per_step", json_number(result.iterations_per_step())) +
                       sub("solve_seconds", json_number(result.solve_seconds)) +
                       sub("solve_seconds_per_step", json_number(result.solve_seconds_per_step())) +
+                      sub("subdivisions", std::to_string(result.subdivisions)) +
                       sub("failed_steps", result.failed ? "1" : "0") +
                       sub("failed_step", result.failed_step >= 0
                                              ? std::to_string(result.failed_step)

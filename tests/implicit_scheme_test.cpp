@@ -391,7 +391,9 @@ TYPED_TEST(ImplicitSchemeTest, DrivenEndsFollowTheirMotion) {
   m.end_motion = EndMotion{};
   m.end_motion->displacement = Vector3(-1, 0, 1);
   m.end_motion->displacement_profile = TimeProfile::table({0, 1, 2}, {0, 1, 0});
-  auto integrator = make_integrator(m, {}, implicit_options<Map>(1e-2));
+  IntegratorOptions o = implicit_options<Map>(1e-2);
+  o.reuse_jacobian = false;  // plain Newton: its iteration count shows the exact Jacobian
+  auto integrator = make_integrator(m, {}, o);
   const Se3 g0 = m.reference.poses.front(), gN = m.reference.poses.back();
   for (int j = 0; j < 250; ++j) {
     integrator->step();
@@ -474,6 +476,7 @@ WireRun run_wire(const Wire& w, RetractionKind map, double dt, long steps) {
   o.scheme = Scheme::kImplicit;
   o.map = map;
   o.dt = dt;
+  o.max_subdivisions = 0;  // a stability study: half steps would hide the instability
   auto integrator = make_integrator(w.model, w.initial, o);
   const double E0 = integrator->diagnostics().total();
   WireRun out;
@@ -537,6 +540,7 @@ TEST(ImplicitSchemeFailure, NonConvergedSolveThrowsAndKeepsState) {
   o.scheme = Scheme::kImplicit;
   o.dt = 1e-2;
   o.max_iterations = 1;
+  o.max_subdivisions = 0;  // fail at once (subdivision is tested elsewhere)
   auto integrator = make_integrator(beam.model, beam.initial, o);
   const std::vector<Se3> before = integrator->poses();
   try {

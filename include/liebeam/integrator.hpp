@@ -29,6 +29,21 @@ enum class Scheme {
 const char* to_string(Scheme s);
 bool parse_scheme(const std::string& s, Scheme* out);
 
+/// Which nonlinear solver a scheme's step uses (integrators/coupled_newton.hpp).
+enum class NonlinearSolver {
+  /// liebeam's own: for the coupled schemes Newton's method on the square
+  /// block-tridiagonal system (block LU with fixed-size 6×6 blocks,
+  /// simplified Newton, line search); for the explicit scheme a direct 6×6
+  /// Newton per node.
+  kNewton,
+  /// Ceres: ceres::Solve (Levenberg–Marquardt as Newton, sparse normal
+  /// Cholesky) for the coupled schemes, ceres::TinySolver for the explicit
+  /// one. The reference the native path is tested against; slower.
+  kCeres,
+};
+const char* to_string(NonlinearSolver s);
+bool parse_solver(const std::string& s, NonlinearSolver* out);
+
 /// Options of a time integrator. Every field is checked by validate().
 struct IntegratorOptions {
   /// Which scheme.
@@ -53,6 +68,25 @@ struct IntegratorOptions {
   int max_iterations = 20;
   /// Run even when dt exceeds the stable estimate (for stability studies).
   bool allow_unstable_time_step = false;
+  /// Nonlinear solver of each step. Newton is the fast default; Ceres is the
+  /// reference (same equations, same stopping test).
+  NonlinearSolver solver = NonlinearSolver::kNewton;
+  /// Newton solver of the coupled schemes: keep the factorised Jacobian
+  /// across iterations and steps while each iteration still reduces the
+  /// residual tenfold (simplified Newton: an iteration then costs a residual
+  /// and a back-substitution); false refactors it at every iteration (plain
+  /// Newton, quadratic convergence). Same equations, same stopping test.
+  bool reuse_jacobian = true;
+  /// Coupled schemes: a step whose solve fails is retried as two steps of
+  /// Δt/2 of the same scheme, recursively down to Δt/2^max_subdivisions
+  /// (0 = never); every accepted sub-step is an exact step of the scheme, so
+  /// conservation is untouched and the output grid stays at Δt. Only when
+  /// that fails too does the step fail. 0 … 30.
+  int max_subdivisions = 6;
+  /// Threads for the element evaluations of the coupled schemes (OpenMP;
+  /// used when the mesh has at least 64 elements per thread). Results do not
+  /// depend on it (bitwise). ≥ 1.
+  int threads = 1;
 
   /// Throws std::invalid_argument "dt = -1 violates dt > 0".
   void validate() const;
@@ -61,15 +95,20 @@ struct IntegratorOptions {
 /// How a step ended (Ceres-like Summary of one time step).
 struct StepStatus {
   bool converged = true;
-  /// Largest number of solver iterations over the nodes.
+  /// Largest number of solver iterations over the nodes (coupled schemes:
+  /// of one solve; over the sub-steps of a subdivided step).
   int max_iterations = 0;
+  /// Solver iterations in all (coupled schemes: summed over the sub-steps;
+  /// explicit scheme: max_iterations).
+  int iterations = 0;
+  /// How many times the step was halved (0: solved at Δt).
+  int subdivisions = 0;
   /// Largest final relative residual over the nodes.
   double max_residual = 0;
   /// Node with the largest residual (or the failing node); −1 for schemes
   /// that solve all nodes together.
   int worst_node = -1;
-  /// Wall time spent in the nonlinear solver(s) of this step [s] (Ceres'
-  /// own time for the coupled schemes).
+  /// Wall time spent in the nonlinear solver(s) of this step [s].
   double solve_seconds = 0;
   /// Empty when converged; otherwise says why, with the numbers.
   std::string message;
@@ -107,13 +146,16 @@ class Integrator {
   Integrator(const Integrator&) = delete;
   Integrator& operator=(const Integrator&) = delete;
 
-  /// Advances one step. Throws StepFailure (state unchanged) if a solve did
-  /// not converge; never continues silently.
+  /// Advances one step of options().dt. A coupled scheme whose solve fails
+  /// subdivides the step (IntegratorOptions::max_subdivisions). Throws
+  /// StepFailure (state unchanged) if it still does not converge; never
+  /// continues silently.
   const StepStatus& step();
 
-  /// Number of steps taken; time() = steps() · dt.
+  /// Number of steps taken; time() = steps() · dt (plus the part of a
+  /// subdivided step already taken, while it is being taken).
   long steps() const { return steps_; }
-  double time() const { return static_cast<double>(steps_) * options_.dt; }
+  double time() const { return static_cast<double>(steps_) * options_.dt + sub_time_; }
   const IntegratorOptions& options() const { return options_; }
   const Discretisation& discretisation() const { return disc_; }
   const StepStatus& last_status() const { return last_status_; }
@@ -140,13 +182,26 @@ class Integrator {
   Integrator(Discretisation disc, IntegratorOptions options);
 
  private:
-  virtual StepStatus do_step() = 0;
+  /// One step of size h from time() (h = options().dt, or a fraction of it
+  /// when the step is subdivided; only schemes that supports_subdivision()
+  /// see h ≠ dt). Leaves the state unchanged when it does not converge.
+  virtual StepStatus do_step(double h) = 0;
   /// Re-reads the loads at time() into what the scheme keeps of L(t_j).
   virtual void refresh_loads() = 0;
+  /// Whether do_step takes any h (then save_state / restore_state are real).
+  virtual bool supports_subdivision() const { return false; }
+  /// Keeps / restores the whole state (a subdivided step that fails half way
+  /// is rolled back to where it began).
+  virtual void save_state() {}
+  virtual void restore_state() {}
+  /// Two steps of h/2, each subdivided again if it fails, down to `depth`
+  /// levels below options().dt.
+  StepStatus subdivide(double h, int depth);
 
   Discretisation disc_;
   IntegratorOptions options_;
   long steps_ = 0;
+  double sub_time_ = 0;  ///< time taken so far inside a subdivided step
   StepStatus last_status_;
 };
 

@@ -21,7 +21,8 @@ struct RunResult {
   double wall_seconds = 0;     ///< wall time of the stepping loop
   int max_iterations = 0;      ///< largest solver iteration count of any node
   double max_residual = 0;     ///< largest final relative residual of any node
-  long total_iterations = 0;   ///< Σ over steps of StepStatus::max_iterations
+  long total_iterations = 0;   ///< Σ over steps of StepStatus::iterations
+  long subdivisions = 0;       ///< Σ over steps of StepStatus::subdivisions
   double solve_seconds = 0;    ///< Σ over steps of StepStatus::solve_seconds
   /// Mean solver iterations and solver time per step (0 before any step).
   double iterations_per_step() const { return steps ? double(total_iterations) / steps : 0; }

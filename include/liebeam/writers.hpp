@@ -117,9 +117,9 @@ class TrajectoryCsvWriter final : public Observer {
 ///   "momentum": { "linear_initial": [3], "angular_initial": [3],
 ///                 "linear_max_abs_change", "angular_max_abs_change" },
 ///   "energy" also has "final_dissipated", "final_external_work" (last diagnostics),
-///   "solver":   { "tolerance", "max_residual", "max_iterations",
+///   "solver":   { "name" ("newton" | "ceres"), "tolerance", "max_residual", "max_iterations",
 ///                 "mean_iterations_per_step", "solve_seconds", "solve_seconds_per_step",
-///                 "failed_steps", "failed_step" },
+///                 "subdivisions" (steps halved to converge), "failed_steps", "failed_step" },
 ///   "nodes_final": [[x, y, z], ...] }
 /// </pre>
 /// `duration` is the requested simulated time, `time` the time reached.
