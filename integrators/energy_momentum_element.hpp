@@ -317,7 +317,7 @@ template <typename Map, typename T>
   const Vector6T<T> d = zb - adjoint_action<T>(h_inv, za);
   // D̃z = dτ⁻¹_{ρ_m} Ad_Y (Ad_h ζ_b − ζ_a) = dτ⁻¹_{ρ_m} Ad_Y Ad_h d
   const Vector6T<T> q2 = adjoint_action<T>(Y, Vector6T<T>(adjoint_action<T>(h, d)));
-  const Vector6T<T> Dz = Map::dtau_inv(rho_m) * q2;
+  const Vector6T<T> Dz = Map::dtau_inv_times(rho_m, q2);
   const Vector6T<T> defect = rho - Dz;  // ρ − D̃z = O(|z|·|Qz|)
   out->defect_ratio = w_norm(defect) / (kKappa * nu);
   // D̃ᵀ∇̄Φ: node a −Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ, node b Ad_hᵀ Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ.

@@ -180,7 +180,9 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   Terms check_;
   mutable bool jacobian_available_ = false;  ///< check_ holds Jacobian blocks (of some point)
   std::vector<Vector6> ulp_;           ///< (3.14): one rounding of the state per node
-  std::vector<Vector6> free_, row_weight_;
+  std::vector<Vector6> free_, row_weight_;  ///< tangent components; 𝕁^{−½}/√m_a on the rows
+  std::vector<Eigen::Vector2d> weight_max_;  ///< max of row_weight_'s rotational, translational parts
+  std::vector<Vector6> mass_;                ///< M_a = m_a 𝕁
   double residual_scale_ = 1;
   bool scale_pending_ = false;         ///< residual_scale_ from the next evaluate()
   double h_ = 0;                       ///< size of the step being solved
@@ -249,11 +251,15 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   threads_ = detail::element_threads(options.threads, d.elements());
   free_.resize(n);
   row_weight_.resize(n);
+  weight_max_.resize(n);
+  mass_.resize(n);
   for (int a = 0; a < n; ++a) {
     // Tangent coordinates: a driven pin's unknown is its ω; a clamp has none.
     free_[a] = d.support(a) == Support::kClamped ? Vector6::Zero() : row_mask(a);
     // The kinetic-energy norm of node a's rows, 𝕁^{−½}/√m_a.
     row_weight_[a] = (k_scale_ / std::sqrt(d.node_length(a))).cwiseProduct(row_mask(a));
+    weight_max_[a] << row_weight_[a].head<3>().maxCoeff(), row_weight_[a].tail<3>().maxCoeff();
+    mass_[a] = d.node_length(a) * d.inertia();
   }
   frames_.resize(d.elements());
   potential_ = 0;
@@ -335,11 +341,9 @@ void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) c
   // (3.10): an element's rows round at the size of the terms inside them:
   // the rotational rows carry r × F products with |r| ~ ℓ + |h.r|.
   auto term_magnitude = [&](int a, const Vector6& F) {
-    const Vector6 ks = k_scale_.cwiseProduct(row_mask(a)) / std::sqrt(d.node_length(a));
+    const Eigen::Vector2d& km = weight_max_[a];
     const double fw = F.head<3>().norm(), fv = F.tail<3>().norm();
-    return 0.5 * dt *
-           (ks.head<3>().maxCoeff() * (fw + 3 * (f.ell + f.hr_norm) * fv) +
-            ks.tail<3>().maxCoeff() * fv);
+    return 0.5 * dt * (km[0] * (fw + 3 * (f.ell + f.hr_norm) * fv) + km[1] * fv);
   };
   t->elem_magnitude[e] << term_magnitude(e, out.force_a), term_magnitude(e + 1, out.force_b);
 }
@@ -351,9 +355,8 @@ void EnergyMomentumScheme<Map>::evaluate_terms(bool jacobians, Terms* t) const {
   const double dt = h_;
   const double c = mass_damping_;
   for (int a = 0; a < n; ++a) {
-    const double m = d.node_length(a);
-    const Vector6 M = m * d.inertia();
-    const Vector6 ks = k_scale_.cwiseProduct(row_mask(a)) / std::sqrt(m);
+    const Vector6& M = mass_[a];
+    const Vector6& ks = row_weight_[a];
     t->maps[a] = detail::em::node_maps<Map, double>(zeta_[a], jacobians);
     t->node[a] = detail::em::node_residual<Map, double>(zeta_[a], t->maps[a], M, mu_[a], g_[a],
                                                         load_mean_[a], dt, c, &t->load_bar[a],
@@ -375,7 +378,7 @@ void EnergyMomentumScheme<Map>::evaluate_terms(bool jacobians, Terms* t) const {
   }
   if (c != 0)
     for (int a = 0; a < n; ++a)
-      t->dissipation += c / dt * zeta_[a].dot((d.node_length(a) * d.inertia()).cwiseProduct(zeta_[a]));  // (3.12)
+      t->dissipation += c / dt * zeta_[a].dot(mass_[a].cwiseProduct(zeta_[a]));  // (3.12)
   // (3.13) driven pins: the reaction F = (2/Δt) R_τ r_v is eliminated from
   // the rotational rows, r_ω − X r_v = 0 with X r_v = R_τᵀ((s − t) × R_τ r_v).
   for (int a = 0; a < n; ++a) {
@@ -557,7 +560,7 @@ std::pair<double, int> EnergyMomentumScheme<Map>::scaled_residual(const Terms& t
     // residual stalled at 7e-12 of them). The energy error such a node can
     // leave, r_a·ζ_a, is far below the loaded nodes' allowance since ζ_a is small.
     const double s = std::max(t.magnitude[a], 0.1 * max_mag);
-    const double r = (k_scale_ / std::sqrt(d.node_length(a))).cwiseProduct(residual(t, a)).norm();
+    const double r = row_weight_[a].cwiseProduct(residual(t, a)).norm();
     const double e = s > 0 ? r / s : r;
     if (!(e <= worst)) {  // also catches NaN
       worst = std::isfinite(e) ? e : std::numeric_limits<double>::infinity();

@@ -332,6 +332,8 @@ TEST_P(EnergyMomentumJacobian, RetractionSecondDerivativesMatchAutomaticDifferen
       EXPECT_LE(relative(Map::dtau_transpose_times(x, mu), Vector6(Map::dtau(x).transpose() * mu)),
                 1e-14)
           << "dτᵀm, trial " << trial;
+      EXPECT_LE(relative(Map::dtau_inv_times(x, mu), Vector6(Map::dtau_inv(x) * mu)), 1e-14)
+          << "dτ⁻¹m, trial " << trial;
       EXPECT_LE(ep, 1e-12) << "P, trial " << trial;
       EXPECT_LE(es, 1e-12) << "S, trial " << trial;
       worst_p = std::max(worst_p, ep);

@@ -38,7 +38,7 @@ struct CayleyMap {
   static Se3T<T> tau(const Vector6T<T>& xi) {
     const Vector3T<T> w = xi.template head<3>();
     const Matrix3T<T> W = hat3<T>(w);
-    const Matrix3T<T> W2 = W * W;
+    const Matrix3T<T> W2 = hat3_squared<T>(w);
     const T k = T(4) / (T(4) + w.squaredNorm());
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> R = I + k * (W + W2 / T(2));
@@ -67,6 +67,17 @@ struct CayleyMap {
     return m;
   }
 
+  /// dcay⁻¹_x u without forming the matrix: with C q = q − ½ ω×q,
+  /// (C u_ω + ¼ ω(ω·u_ω),  C(u_v − ½ v×u_ω)).
+  template <typename T>
+  static Vector6T<T> dtau_inv_times(const Vector6T<T>& x, const Vector6T<T>& u) {
+    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
+    const Vector3T<T> uw = u.template head<3>();
+    const Vector3T<T> b = u.template tail<3>() - v.cross(uw) / T(2);
+    return twist<T>(Vector3T<T>(uw - w.cross(uw) / T(2) + w * (w.dot(uw) / T(4))),
+                    Vector3T<T>(b - w.cross(b) / T(2)));
+  }
+
   /// dcay_ξ, the block inverse of dcay⁻¹_ξ:
   /// A⁻¹ = 4/(4+|ω|²)(I + ω^/2), C⁻¹ = (I − ω^/2)⁻¹, lower-left −C⁻¹ B A⁻¹.
   template <typename T>
@@ -76,7 +87,7 @@ struct CayleyMap {
     const T k = T(4) / (T(4) + w.squaredNorm());
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> A_inv = k * (I + W / T(2));
-    const Matrix3T<T> C_inv = I + (k / T(4)) * (T(2) * W + W * W);
+    const Matrix3T<T> C_inv = I + (k / T(4)) * (T(2) * W + hat3_squared<T>(w));
     const Matrix3T<T> B = -((I - W / T(2)) * hat3<T>(xi.template tail<3>())) / T(2);
     Matrix6T<T> m = Matrix6T<T>::Zero();
     m.template topLeftCorner<3, 3>() = A_inv;
@@ -157,7 +168,7 @@ struct ExpMap {
     const Vector3T<T> w = xi.template head<3>();
     const auto k = detail::so3_coefficients(T(w.squaredNorm()));
     const Matrix3T<T> W = hat3<T>(w);
-    const Matrix3T<T> W2 = W * W;
+    const Matrix3T<T> W2 = hat3_squared<T>(w);
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> R = I + k.a * W + k.b * W2;
     const Matrix3T<T> J = I + k.b * W + k.c * W2;
@@ -175,7 +186,7 @@ struct ExpMap {
     const Vector3T<T> w = xi.template head<3>();
     const auto k = detail::so3_coefficients(T(w.squaredNorm()));
     const Matrix3T<T> W = hat3<T>(w);
-    const Matrix3T<T> J = Matrix3T<T>::Identity() + k.b * W + k.c * (W * W);
+    const Matrix3T<T> J = Matrix3T<T>::Identity() + k.b * W + k.c * hat3_squared<T>(w);
     Matrix6T<T> m = Matrix6T<T>::Zero();
     m.template topLeftCorner<3, 3>() = J;
     m.template bottomRightCorner<3, 3>() = J;
@@ -219,6 +230,12 @@ struct ExpMap {
                             k.q2 * (T(3) * WVWa - VWWa - WWVa) +
                             k.q3 * (Vector3T<T>(w.cross(WVWa)) + Vector3T<T>(w.cross(VWWa)));
     return twist<T>(JinvT(Vector3T<T>(mu.template head<3>() - QTa)), a);
+  }
+
+  /// dexp⁻¹_x u (through the matrix).
+  template <typename T>
+  static Vector6T<T> dtau_inv_times(const Vector6T<T>& x, const Vector6T<T>& u) {
+    return dtau_inv(x) * u;
   }
 
   /// dexp_xᵀ m (through the matrix).
@@ -296,7 +313,7 @@ struct ExpMap {
   static Matrix3T<T> J_inv(const Vector3T<T>& w) {
     const Matrix3T<T> W = hat3<T>(w);
     const T d = detail::so3_dinv_coefficient(T(w.squaredNorm()));
-    return Matrix3T<T>::Identity() - W / T(2) + d * (W * W);
+    return Matrix3T<T>::Identity() - W / T(2) + d * hat3_squared<T>(w);
   }
 
  private:

@@ -41,6 +41,14 @@ Matrix3T<T> hat3(const Vector3T<T>& w) {
   return m;
 }
 
+/// (ω^)² = ω ωᵀ − |ω|² I, without the 3×3 product.
+template <typename T>
+Matrix3T<T> hat3_squared(const Vector3T<T>& w) {
+  Matrix3T<T> m = w * w.transpose();
+  m.diagonal().array() -= w.squaredNorm();
+  return m;
+}
+
 /// Inverse of hat3 (reads the skew-symmetric part's entries).
 template <typename T>
 Vector3T<T> vee3(const Matrix3T<T>& m) {

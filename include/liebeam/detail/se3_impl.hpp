@@ -161,7 +161,7 @@ Matrix3T<T> so3_exp(const Vector3T<T>& w) {
   const T theta2 = w.squaredNorm();
   const auto k = detail::so3_coefficients(theta2);
   const Matrix3T<T> W = hat3<T>(w);
-  return Matrix3T<T>::Identity() + k.a * W + k.b * (W * W);
+  return Matrix3T<T>::Identity() + k.a * W + k.b * hat3_squared<T>(w);
 }
 
 template <typename T>
