@@ -1,6 +1,7 @@
 /// @file explicit_step_bench.cpp
 /// Cost per node-step of the explicit variational scheme [DESIGN.md §2],
-/// swept over N = 16 … 1024 elements, for both retractions.
+/// swept over N = 16 … 1024 elements, for both retractions and both node
+/// solvers (native Newton; ceres::TinySolver as the baseline).
 ///
 /// Problem: a free steel arc (quarter circle, radius 1 m, 5 mm round
 /// section), thrown with a uniform velocity and spun about an axis off its
@@ -22,12 +23,13 @@ using liebeam::bench::free_arc;
 using liebeam::bench::thrown_and_spun;
 
 /// One iteration = one step of the whole beam; Arg(0) = N elements.
-void BM_ExplicitStep(benchmark::State& state, RetractionKind map) {
+void BM_ExplicitStep(benchmark::State& state, RetractionKind map, liebeam::NonlinearSolver solver) {
   const int elements = static_cast<int>(state.range(0));
   const liebeam::BeamModel model = free_arc(elements);
   liebeam::IntegratorOptions options;
   options.scheme = liebeam::Scheme::kExplicit;
   options.map = map;
+  options.solver = solver;
   options.dt = 0.5 * liebeam::stable_time_step(model);
 
   std::unique_ptr<liebeam::Integrator> integrator;
@@ -61,8 +63,17 @@ void ElementCounts(benchmark::internal::Benchmark* b) {
   b->ArgName("N")->Unit(benchmark::kMicrosecond);
 }
 
-BENCHMARK_CAPTURE(BM_ExplicitStep, cayley, RetractionKind::kCayley)->Apply(ElementCounts);
-BENCHMARK_CAPTURE(BM_ExplicitStep, exp, RetractionKind::kExp)->Apply(ElementCounts);
+// The native node solve (kNewton) and ceres::TinySolver (kCeres, its baseline).
+BENCHMARK_CAPTURE(BM_ExplicitStep, cayley, RetractionKind::kCayley, liebeam::NonlinearSolver::kNewton)
+    ->Apply(ElementCounts);
+BENCHMARK_CAPTURE(BM_ExplicitStep, exp, RetractionKind::kExp, liebeam::NonlinearSolver::kNewton)
+    ->Apply(ElementCounts);
+BENCHMARK_CAPTURE(BM_ExplicitStep, cayley_tinysolver, RetractionKind::kCayley,
+                  liebeam::NonlinearSolver::kCeres)
+    ->Apply(ElementCounts);
+BENCHMARK_CAPTURE(BM_ExplicitStep, exp_tinysolver, RetractionKind::kExp,
+                  liebeam::NonlinearSolver::kCeres)
+    ->Apply(ElementCounts);
 
 }  // namespace
 

@@ -3,7 +3,6 @@
 
 #include "integrators/explicit_scheme.hpp"
 
-#include <ceres/jet.h>
 #include <ceres/tiny_solver.h>
 
 #include "integrators/driven_pin.hpp"
@@ -117,34 +116,6 @@ Vector6 exp_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matri
 }
 
 }  // namespace
-
-namespace detail {
-
-/// Any map: automatic differentiation of dτ⁻¹_{Δtξ}ᵀ 𝕁ξ with a 6-Jet. No longer
-/// on the hot path (both maps have hand-derived Jacobians above); kept, with
-/// external linkage and instantiated for both maps, as the reference that
-/// tests/exp_jacobian_test.cpp checks exp_momentum against.
-template <typename Map>
-Vector6 autodiff_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J) {
-  if (!J) return Map::dtau_inv_transpose_times(Vector6(dt * xi), Vector6(inertia.cwiseProduct(xi)));
-  using Jet = ceres::Jet<double, 6>;
-  Vector6T<Jet> xj;
-  for (int i = 0; i < 6; ++i) xj[i] = Jet(xi[i], i);
-  const Vector6T<Jet> x = Jet(dt) * xj;
-  const Vector6T<Jet> m = inertia.cast<Jet>().cwiseProduct(xj);
-  const Vector6T<Jet> f = Map::dtau_inv_transpose_times(x, m);
-  Vector6 out;
-  for (int i = 0; i < 6; ++i) {
-    out[i] = f[i].a;
-    J->row(i) = f[i].v.transpose();
-  }
-  return out;
-}
-
-template Vector6 autodiff_momentum<CayleyMap>(const Vector6&, const Vector6&, double, Matrix6*);
-template Vector6 autodiff_momentum<ExpMap>(const Vector6&, const Vector6&, double, Matrix6*);
-
-}  // namespace detail
 
 template <>
 Vector6 ExplicitNodeEquation<CayleyMap>::momentum(const Vector6& xi, const Vector6& inertia,
@@ -280,6 +251,398 @@ bool newton_solve(const Function& f, Params* x, double tolerance, int max_iterat
 }  // namespace
 
 // ---------------------------------------------------------------------------
+// The native node solver (kNewton): Newton on the reduced rotational rows
+// (2.5)–(2.8) of explicit_scheme.hpp, a 3×3 direct solve per iteration.
+
+namespace {
+
+/// x = A⁻¹b by cofactors: the rows of A⁻¹ are the cross products of A's
+/// columns over det A (no pivoting needed for the well-conditioned Newton
+/// matrices here, ≈ 𝕁_ω + O(Δt); a singular A gives a non-finite step, which
+/// fails the node like any non-converged solve).
+Vector3 solve3(const Matrix3& A, const Vector3& b) {
+  const Vector3 c0 = A.col(1).cross(A.col(2));
+  const Vector3 c1 = A.col(2).cross(A.col(0));
+  const Vector3 c2 = A.col(0).cross(A.col(1));
+  return Vector3(c0.dot(b), c1.dot(b), c2.dot(b)) / A.col(0).dot(c0);
+}
+
+/// s I + h^ (every derivative below is this plus outer products).
+inline Matrix3 hat_plus(const Vector3& h, double s) {
+  Matrix3 m;
+  m << s, -h.z(), h.y(),  //
+      h.z(), s, -h.x(),   //
+      -h.y(), h.x(), s;
+  return m;
+}
+
+/// Constants of a node solve (the scheme's, referenced, not copied per node).
+struct NodeConstants {
+  const Vector6& inertia;      ///< diag 𝕁
+  const Vector6& inv_inertia;  ///< diag 𝕁⁻¹
+  double dt;
+  double damping;  ///< ĉ = ½cΔt of (2.4)
+};
+
+/// Cross-product form of dexp⁻¹_xᵀm (ExpMap::dtau_inv_transpose_times) from
+/// precomputed coefficients, keeping the vectors the Jacobian (2.8) reuses.
+/// W = x_ω^, V = x_v^; every W² is applied as W²z = x_ω(x_ω·z) − θ²z, which
+/// leaves six cross products for Qᵀa instead of ten:
+/// <pre>
+///   Qᵀa = −½Va + c(VWa + WVa − WVWa) + q₂(3WVWa − VWWa − WWVa) + q₃(W²VWa + WVW²a),
+///   VW²a = (x_ω·a) x_v×x_ω − θ²Va,  WVW²a = (x_ω·a)(θ²x_v − (x_ω·x_v)x_ω) − θ²WVa,
+///   J⁻ᵀu = u + ½x_ω×u + d W²u
+/// </pre>
+struct ExpCoTangent {
+  Vector3 a, Wa, Va, VWa, WVa, WWa, WVWa, VWWa, WWVa, WWVWa, WVWWa, y;
+
+  Vector6 evaluate(const Vector3& w, const Vector3& v, const detail::So3Coefficients<double>& k,
+                   double d, const Vector6& m) {
+    const double theta2 = w.squaredNorm();
+    auto WW = [&](const Vector3& z) -> Vector3 { return w.dot(z) * w - theta2 * z; };
+    auto JinvT = [&](const Vector3& u) -> Vector3 { return u + w.cross(u) / 2 + d * WW(u); };
+    a = JinvT(Vector3(m.tail<3>()));
+    Wa = w.cross(a);
+    Va = v.cross(a);
+    VWa = v.cross(Wa);
+    WVa = w.cross(Va);
+    WWa = WW(a);
+    WVWa = w.cross(VWa);
+    const double wa = w.dot(a);
+    VWWa = wa * v.cross(w) - theta2 * Va;
+    WWVa = WW(Va);
+    WWVWa = WW(VWa);
+    WVWWa = wa * (theta2 * v - w.dot(v) * w) - theta2 * WVa;  // x_ω×(x_v×x_ω) = θ²x_v − (x_ω·x_v)x_ω
+    const Vector3 QTa = -Va / 2 + k.c * (VWa + WVa - WVWa) + k.q2 * (3 * WVWa - VWWa - WWVa) +
+                        k.q3 * (WWVWa + WVWWa);
+    y = m.head<3>() - QTa;
+    return twist<double>(JinvT(y), a);
+  }
+};
+
+/// Qᵀz for a column z (the damped term of (2.8)).
+Vector3 exp_qt_times(const Vector3& w, const Vector3& v, const detail::So3Coefficients<double>& k,
+                     const Vector3& z) {
+  const Vector3 Wz = w.cross(z), Vz = v.cross(z);
+  const Vector3 VWz = v.cross(Wz), WVz = w.cross(Vz), WWz = w.cross(Wz);
+  const Vector3 WVWz = w.cross(VWz), VWWz = v.cross(WWz), WWVz = w.cross(WVz);
+  return -Vz / 2 + k.c * (VWz + WVz - WVWz) + k.q2 * (3 * WVWz - VWWz - WWVz) +
+         k.q3 * (Vector3(w.cross(WVWz)) + Vector3(w.cross(VWWz)));
+}
+
+/// ∂_{x_ω}(J⁻ᵀu)|_u = −½u^ − d((x_ω×u)^ + x_ω^u^) + 2d'(x_ω×(x_ω×u))x_ωᵀ, with
+/// x_ω^u^ = u x_ωᵀ − (x_ω·u)I.
+Matrix3 exp_dJinvT(const Vector3& w, double d, double dd, const Vector3& u) {
+  const double wu_dot = w.dot(u);
+  Matrix3 m = hat_plus(Vector3(-0.5 * u - d * w.cross(u)), d * wu_dot);
+  // x_ω×(x_ω×u) = (x_ω·u)x_ω − θ²u
+  m.noalias() += (2 * dd * (wu_dot * w - w.squaredNorm() * u) - d * u) * w.transpose();
+  return m;
+}
+
+/// The free node of map Map reduced to ω: evaluate() at ω returns
+/// ‖𝕁^{−½}(F − p)‖² with F the full six rows at ξ = (ω, v(ω)) and writes R(ω);
+/// jacobian() is R' at the last evaluated ω; xi(), momentum() (f = F − ĉ𝕁ξ)
+/// and step() = τ(Δtξ) are those of the last evaluated ω.
+template <typename Map>
+class ReducedNode;
+
+template <>
+class ReducedNode<CayleyMap> {
+ public:
+  ReducedNode(const Vector6& p, const NodeConstants& c) : p_(p), c_(c) {}
+
+  double evaluate(const Vector3& w, Vector3* r) {
+    const double alpha = 1 + c_.damping;
+    b_ = (0.5 * c_.dt) * w;
+    kappa_ = 1 / (alpha * (alpha * alpha + b_.squaredNorm()));
+    const Vector3 pv = p_.tail<3>();
+    // (2.5) with γ = 0: m_v = C⁻¹p_v, C = αI + b^.
+    mv_ = kappa_ * (alpha * alpha * pv - alpha * b_.cross(pv) + b_.dot(pv) * b_);
+    xi_ << w, mv_.cwiseProduct(c_.inv_inertia.tail<3>());
+    const Vector6 m = c_.inertia.cwiseProduct(xi_);
+    mw_ = m.head<3>();
+    momentum_ = CayleyMap::dtau_inv_transpose_times<double>(Vector6(c_.dt * xi_), m);
+    const Vector6 res = momentum_ + c_.damping * m - p_;
+    *r = res.head<3>();
+    return res.cwiseAbs2().dot(c_.inv_inertia);
+  }
+
+  /// (2.7).
+  Matrix3 jacobian() const {
+    const double h = 0.5 * c_.dt, alpha = 1 + c_.damping;
+    const Vector3 Iw = c_.inertia.head<3>();
+    // b^𝕁_ω − h m_ω^ (column j of b^𝕁_ω: 𝕁_j b×e_j).
+    Matrix3 J = hat_plus(Vector3(-h * mw_), 0);
+    J.col(0) += Iw[0] * Vector3(0, b_.z(), -b_.y());
+    J.col(1) += Iw[1] * Vector3(-b_.z(), 0, b_.x());
+    J.col(2) += Iw[2] * Vector3(b_.y(), -b_.x(), 0);
+    J.noalias() += c_.dt * b_ * mw_.transpose();
+    J.diagonal() += alpha * Iw + Vector3::Constant(h * b_.dot(mw_));
+    // C⁻¹m_v^ = κ[α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ]   (b^m_v^ = m_v bᵀ − (b·m_v)I)
+    Matrix3 K = hat_plus(Vector3(alpha * alpha * mv_), alpha * b_.dot(mv_));
+    K.noalias() -= alpha * mv_ * b_.transpose();
+    K.noalias() += b_ * b_.cross(mv_).transpose();
+    const Vector3 q = p_.tail<3>() - c_.damping * mv_;
+    const Vector3 Iv_inv = c_.inv_inertia.tail<3>();
+    Matrix3 L;  // q^𝕁_v⁻¹ + ĉv^ (column j of q^𝕁_v⁻¹: q×e_j/𝕁_j)
+    L.col(0) = Iv_inv[0] * Vector3(0, q.z(), -q.y());
+    L.col(1) = Iv_inv[1] * Vector3(-q.z(), 0, q.x());
+    L.col(2) = Iv_inv[2] * Vector3(q.y(), -q.x(), 0);
+    if (c_.damping != 0) L += hat_plus(Vector3(c_.damping * xi_.tail<3>()), 0);
+    J.noalias() -= (h * h * kappa_) * (L * K);
+    return J;
+  }
+
+  const Vector6& xi() const { return xi_; }
+  const Vector6& momentum() const { return momentum_; }
+
+  /// cay(x) = (I + k(X + ½X²), (I − X/2)⁻¹x_v), k = 4/(4 + θ²), X² = x_ωx_ωᵀ − θ²I.
+  Se3 step() const {
+    const Vector6 x = c_.dt * xi_;
+    const Vector3 w = x.head<3>(), v = x.tail<3>();
+    const double theta2 = w.squaredNorm(), k = 4 / (4 + theta2);
+    Matrix3 R = hat_plus(Vector3(k * w), 1 - 0.5 * k * theta2);
+    R.noalias() += (0.5 * k) * w * w.transpose();
+    const Vector3 wv = w.cross(v);
+    return Se3(R, v + (k / 4) * (2 * wv + w.cross(wv)));
+  }
+
+ private:
+  Vector6 p_;
+  const NodeConstants& c_;
+  Vector3 b_, mv_, mw_;
+  double kappa_ = 0;
+  Vector6 xi_, momentum_;
+};
+
+template <>
+class ReducedNode<ExpMap> {
+ public:
+  ReducedNode(const Vector6& p, const NodeConstants& c) : p_(p), c_(c) {}
+
+  double evaluate(const Vector3& w, Vector3* r) {
+    const double alpha = 1 + c_.damping;
+    xw_ = c_.dt * w;
+    theta2_ = xw_.squaredNorm();
+    k_ = detail::so3_coefficients(theta2_);
+    d_ = detail::so3_dinv_coefficient(theta2_);
+    // (2.5) with γ = d.
+    const double g = alpha - d_ * theta2_, D = g * g + 0.25 * theta2_;
+    a0_ = 1 / alpha;
+    a1_ = -0.5 / D;
+    a2_ = (0.25 - d_ * g) / (alpha * D);
+    const Vector3 pv = p_.tail<3>(), wp = xw_.cross(pv);
+    mv_ = a0_ * pv + a1_ * wp + a2_ * xw_.cross(wp);
+    xi_ << w, mv_.cwiseProduct(c_.inv_inertia.tail<3>());
+    xv_ = c_.dt * xi_.tail<3>();
+    const Vector6 m = c_.inertia.cwiseProduct(xi_);
+    momentum_ = ct_.evaluate(xw_, xv_, k_, d_, m);
+    const Vector6 res = momentum_ + c_.damping * m - p_;
+    *r = res.head<3>();
+    return res.cwiseAbs2().dot(c_.inv_inertia);
+  }
+
+  /// (2.8). With q = a (the kept J⁻ᵀm_v), va = x_v·a, wa = x_ω·a, t = x_v·(W a):
+  /// <pre>
+  ///   D_ω = H^ + σI + e₁x_vᵀ + e₂x_ωᵀ,   D_v = (½a − c Wa + q₂WWa − q₂ wa x_ω)^ + c wa I + e₁x_ωᵀ
+  ///   e₁ = −c a + (c − 2q₂)Wa − 2q₃WWa,   s = −(c − 3q₂)va + q₃t,
+  ///   h  = q₂Va − q₃VWa + q₃ va x_ω + q₃ wa x_v,   σ = c va − q₂t − x_ω·h,
+  ///   e₂ = q₂Va − q₃WVa + h + 2(c'S₁ + q₂'S₂ + q₃'S₃),
+  ///   H  = −c Va + (c − 3q₂)VWa + q₂WVa − q₂ wa x_v − q₃(WVWa + VWWa) + s x_ω
+  /// </pre>
+  /// (S₁, S₂, S₃ the cross-product groups of Qᵀa, as in exp_momentum).
+  Matrix3 jacobian() const {
+    const Vector3& w = xw_;
+    const Vector3& v = xv_;
+    const double dt = c_.dt;
+    const auto& k = k_;
+    const auto dk = detail::so3_coefficient_derivatives(theta2_, k);
+    const ExpCoTangent& t = ct_;
+    const Vector3& a = t.a;
+    const double va = v.dot(a), wa = w.dot(a), tv = v.dot(t.Wa);
+    const Vector3 S1 = t.VWa + t.WVa - t.WVWa;
+    const Vector3 S2 = 3 * t.WVWa - t.VWWa - t.WWVa;
+    const Vector3 S3 = t.WWVWa + t.WVWWa;
+    const double s = -(k.c - 3 * k.q2) * va + k.q3 * tv;
+    const Vector3 h = k.q2 * t.Va - k.q3 * t.VWa + (k.q3 * va) * w + (k.q3 * wa) * v;
+    const Vector3 e1 = -k.c * a + (k.c - 2 * k.q2) * t.Wa - 2 * k.q3 * t.WWa;
+    const Vector3 e2 =
+        k.q2 * t.Va - k.q3 * t.WVa + h + 2 * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3);
+    const Vector3 H = -k.c * t.Va + (k.c - 3 * k.q2) * t.VWa + k.q2 * t.WVa - (k.q2 * wa) * v -
+                      k.q3 * (t.WVWa + t.VWWa) + s * w;
+    Matrix3 Dw = hat_plus(H, k.c * va - k.q2 * tv - w.dot(h));
+    Dw.noalias() += e1 * v.transpose();
+    Dw.noalias() += e2 * w.transpose();
+    Matrix3 Dv = hat_plus(Vector3(0.5 * a - k.c * t.Wa + k.q2 * t.WWa - (k.q2 * wa) * w), k.c * wa);
+    Dv.noalias() += e1 * w.transpose();
+    // G_m = 𝕁_v G = −Δt (αI + ½W + dW²)⁻¹ ∂_{x_ω}(J⁻ᵀm_v), the inverse of (2.5) as
+    // (a₀ − a₂θ²)I + a₁W + a₂x_ωx_ωᵀ.
+    Matrix3 Pinv = hat_plus(Vector3(a1_ * w), a0_ - a2_ * theta2_);
+    Pinv.noalias() += a2_ * w * w.transpose();
+    const Matrix3 Gm = -dt * (Pinv * exp_dJinvT(w, d_, dk.d, mv_));
+    Matrix3 inner = -dt * Dw;
+    inner.noalias() -= dt * (Dv * (c_.inv_inertia.tail<3>().asDiagonal() * Gm));
+    inner.diagonal() += c_.inertia.head<3>();
+    if (c_.damping != 0)
+      for (int j = 0; j < 3; ++j)
+        inner.col(j) += c_.damping * exp_qt_times(w, v, k, Vector3(Gm.col(j)));
+    // J⁻ᵀ = (1 − dθ²)I + ½W + d x_ωx_ωᵀ.
+    Matrix3 JiT = hat_plus(Vector3(0.5 * w), 1 - d_ * theta2_);
+    JiT.noalias() += d_ * w * w.transpose();
+    Matrix3 J = dt * exp_dJinvT(w, d_, dk.d, t.y);
+    J.noalias() += JiT * inner;
+    J.diagonal() += c_.damping * c_.inertia.head<3>();
+    return J;
+  }
+
+  const Vector6& xi() const { return xi_; }
+  const Vector6& momentum() const { return momentum_; }
+
+  /// exp(x) = (I + aW + bW², J x_v), J x_v = x_v + b x_ω×x_v + c x_ω×(x_ω×x_v),
+  /// with the coefficients of the last evaluation (x_ω is the same).
+  Se3 step() const {
+    Matrix3 R = hat_plus(Vector3(k_.a * xw_), 1 - k_.b * theta2_);
+    R.noalias() += k_.b * xw_ * xw_.transpose();
+    const Vector3 wv = xw_.cross(xv_);
+    return Se3(R, xv_ + k_.b * wv + k_.c * xw_.cross(wv));
+  }
+
+ private:
+  Vector6 p_;
+  const NodeConstants& c_;
+  Vector3 xw_, xv_, mv_;
+  double theta2_ = 0, d_ = 0, a0_ = 0, a1_ = 0, a2_ = 0;
+  detail::So3Coefficients<double> k_{};
+  ExpCoTangent ct_;
+  Vector6 xi_, momentum_;
+};
+
+/// Newton (2.6) on a reduced node: starts from the predictor w_pred of (2.9)
+/// if its residual is below e_prev, the one at ξ^{j−1} (w_prev), else from
+/// w_prev; stops when ‖𝕁^{−½}(F − p)‖² < tol²·scale2 (scale2 = ‖𝕁^{−½}p‖² > 0),
+/// or after max_iterations steps or a non-finite residual. *residual is the
+/// relative residual, as TinySolver's.
+template <typename Node>
+bool reduced_newton(Node& node, const Vector3& w_pred, const Vector3& w_prev, double e_prev,
+                    double tolerance, double scale2, int max_iterations, int* iterations,
+                    double* residual) {
+  const double inv_scale2 = 1 / scale2, bound = tolerance * tolerance;
+  Vector3 r;
+  Vector3 w = w_pred;
+  double e = node.evaluate(w, &r);
+  if (!(e < e_prev)) {  // the predictor did not help (or is not finite)
+    w = w_prev;
+    e = node.evaluate(w, &r);
+  }
+  e *= inv_scale2;
+  // Below the tolerance Newton goes on while it still gains tenfold, down to
+  // 1/100 of it: a residual left at the tolerance has a direction that
+  // repeats from step to step, and the momentum map integrates it (5e-10
+  // relative over 6000 flying-spaghetti steps against 1e-14 at round-off).
+  const double strict = 1e-4 * bound;
+  int k = 0;
+  while (!(e < strict) && k < max_iterations && std::isfinite(e)) {
+    w -= solve3(node.jacobian(), r);
+    ++k;
+    const double e_new = node.evaluate(w, &r) * inv_scale2;
+    const bool stalled = !(e_new < 1e-2 * e);  // the norm gained less than 10×
+    e = e_new;
+    if (stalled && e < bound) break;  // at its rounding floor, within the tolerance
+  }
+  *iterations = k;
+  *residual = std::sqrt(e);
+  return *residual <= tolerance;  // false for NaN (a non-finite ξ gives a non-finite residual)
+}
+
+/// Newton with a 3×3 direct solve on a TinySolver functor of three scaled
+/// residuals and parameters (the driven pin): same stopping test.
+template <typename Function>
+bool functor_newton(const Function& f, Vector3* x, double tolerance, int max_iterations,
+                    int* iterations, double* residual) {
+  Vector3 r;
+  Matrix3 J;
+  f(x->data(), r.data(), nullptr);
+  double e = r.squaredNorm();
+  const double bound = tolerance * tolerance, strict = 1e-4 * bound;  // as reduced_newton
+  int k = 0;
+  while (!(e < strict) && k < max_iterations && std::isfinite(e)) {
+    f(x->data(), r.data(), J.data());
+    *x -= solve3(J, r);
+    ++k;
+    f(x->data(), r.data(), nullptr);
+    const double e_new = r.squaredNorm();
+    const bool stalled = !(e_new < 1e-2 * e);
+    e = e_new;
+    if (stalled && e < bound) break;
+  }
+  *iterations = k;
+  *residual = std::sqrt(e);
+  return x->allFinite() && *residual <= tolerance;
+}
+
+}  // namespace
+
+namespace detail {
+
+template <typename Map>
+Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6& inertia, double dt,
+                              double damping, Vector3* v, Matrix3* jacobian) {
+  const Vector6 inv_inertia = inertia.cwiseInverse();
+  const NodeConstants c{inertia, inv_inertia, dt, damping};
+  ReducedNode<Map> node(p, c);
+  Vector3 r;
+  node.evaluate(w, &r);
+  if (v) *v = node.xi().template tail<3>();
+  if (jacobian) *jacobian = node.jacobian();
+  return r;
+}
+
+template Vector3 reduced_node_residual<CayleyMap>(const Vector3&, const Vector6&, const Vector6&,
+                                                  double, double, Vector3*, Matrix3*);
+template Vector3 reduced_node_residual<ExpMap>(const Vector3&, const Vector6&, const Vector6&,
+                                               double, double, Vector3*, Matrix3*);
+
+}  // namespace detail
+
+// ---------------------------------------------------------------------------
+// One element's strain and stress transport: x = τ⁻¹(g_e⁻¹g_{e+1}) = ℓη and
+// dτ⁻¹_xᵀλ, the exp map's coefficients of x_ω computed once for both.
+
+namespace {
+
+template <typename Map>
+struct ElementMap;
+
+template <>
+struct ElementMap<CayleyMap> {
+  Vector6 log(const Se3& h) { return CayleyMap::tau_inv<double>(h); }
+  Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
+    return CayleyMap::dtau_inv_transpose_times<double>(x, lambda);
+  }
+};
+
+template <>
+struct ElementMap<ExpMap> {
+  double theta2 = 0, d = 0;
+  /// (log R, J⁻¹r), J⁻¹r = r − ½ω×r + d ω×(ω×r).
+  Vector6 log(const Se3& h) {
+    const Vector3 w = so3_log<double>(h.R);
+    theta2 = w.squaredNorm();
+    d = detail::so3_dinv_coefficient(theta2);
+    const Vector3 wr = w.cross(h.r);
+    return twist<double>(w, Vector3(h.r - wr / 2 + d * w.cross(wr)));
+  }
+  /// At the x of the last log().
+  Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
+    ExpCoTangent ct;
+    return ct.evaluate(x.head<3>(), x.tail<3>(), detail::so3_coefficients(theta2), d, lambda);
+  }
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
 
 template <typename Map>
 Vector6 explicit_dep_residual(const Discretisation& disc, double dt,
@@ -307,6 +670,7 @@ Vector6 explicit_dep_residual(const Discretisation& disc, double dt,
   if (jacobian) *jacobian = -J;
   return pi_minus - f + (dt / m) * load;
 }
+
 
 template <typename Map>
 ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions& initial,
@@ -341,10 +705,21 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   // Discrete Legendre transform of the initial velocity: π^− = 𝕁 ξ(0).
   pi_minus_.resize(n);
   for (int a = 0; a < n; ++a) pi_minus_[a] = d.inertia().cwiseProduct(xi_[a]);
+  pi_next_ = pi_minus_;
+  // f = dτ⁻¹_{Δtξ}ᵀ𝕁ξ at ξ(0), for the first predictor (2.9).
+  momentum_.resize(n);
+  for (int a = 0; a < n; ++a)
+    momentum_[a] = ExplicitNodeEquation<Map>::momentum(xi_[a], d.inertia(), dt, nullptr);
+  momentum_next_ = momentum_;
   stress_left_.assign(d.elements(), Vector6::Zero());
   stress_right_.assign(d.elements(), Vector6::Zero());
   load_.assign(n, Vector6::Zero());
   inv_sqrt_inertia_ = d.inertia().cwiseSqrt().cwiseInverse();
+  inv_inertia_ = d.inertia().cwiseInverse();
+  dt_over_m_.resize(n);
+  for (int a = 0; a < n; ++a) dt_over_m_[a] = dt / d.node_length(a);
+  inv_length_.resize(d.elements());
+  for (int e = 0; e < d.elements(); ++e) inv_length_[e] = 1 / d.element_length(e);
   // Damping constants of (2.3), (2.4).
   const Damping& damping = d.model().damping;
   kelvin_voigt_ = !damping.kelvin_voigt.isZero();
@@ -364,20 +739,26 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   double unused = 0;
   update_stress(g_, &potential_, &unused);
   potential_prev_ = potential_;
-  for (int a = 0; a < n; ++a) load_[a] = d.spatial_load(a, 0.0);
+  load_next_.assign(n, Vector6::Zero());
+  d.spatial_loads(0.0, load_);
 }
 
 template <typename Map>
 void ExplicitScheme<Map>::update_stress(const std::vector<Se3>& g, double* potential,
                                         double* dissipated) {
   const Discretisation& d = discretisation();
+  const Vector6& stiffness = d.stiffness();
   double V = 0, D = 0;
+  ElementMap<Map> map;
   for (int e = 0; e < d.elements(); ++e) {
     const double l = d.element_length(e);
-    const Se3 h = g[e].inverse() * g[e + 1];
-    const Vector6 eta = Map::tau_inv(h) / l;
-    Vector6 lambda = d.stress(e, eta);
-    V += d.element_energy(e, eta);
+    // h = g_e⁻¹g_{e+1} = (R_eᵀR_{e+1}, R_eᵀ(r_{e+1} − r_e)), x = τ⁻¹(h) = ℓη.
+    const Se3 h(g[e].R.transpose() * g[e + 1].R, g[e].R.transpose() * (g[e + 1].r - g[e].r));
+    const Vector6 x = map.log(h);
+    const Vector6 eta = inv_length_[e] * x;
+    const Vector6 strain = eta - d.reference_strain(e);
+    Vector6 lambda = stiffness.cwiseProduct(strain);  // ℂ(η − η0)
+    V += 0.5 * l * strain.dot(lambda);
     if (kelvin_voigt_) {
       // Work of λ_v^j over [t_j − Δt/2, t_j + Δt/2]: ℓ λ_v^j·½(η^{j+1} − η^{j−1}).
       D += 0.5 * l * lambda_v_[e].dot(eta - eta_prev_[e]);
@@ -387,7 +768,7 @@ void ExplicitScheme<Map>::update_stress(const std::vector<Se3>& g, double* poten
       eta_[e] = eta;
       lambda += lambda_v_[e];
     }
-    stress_left_[e] = Map::dtau_inv_transpose_times(Vector6(l * eta), lambda);
+    stress_left_[e] = map.co_tangent(x, lambda);
     // dτ⁻¹_{−x}ᵀλ = Ad_{τ(x)}ᵀ dτ⁻¹_xᵀλ (identity (1) of retraction.hpp), with
     // τ(x) = h: the two nodes' terms then cancel in the momentum balance to
     // round-off of one product, whatever the accuracy of τ⁻¹.
@@ -398,70 +779,91 @@ void ExplicitScheme<Map>::update_stress(const std::vector<Se3>& g, double* poten
 }
 
 template <typename Map>
-bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, int* iterations,
-                                     double* residual) const {
+bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, NodeStep* out,
+                                     int* iterations, double* residual) const {
   const Discretisation& d = discretisation();
   const IntegratorOptions& o = options();
   const Vector6& inertia = d.inertia();
   const Vector6& inv_sqrt = inv_sqrt_inertia_;
-  switch (d.support(a)) {
-    case Support::kClamped:
-      xi->setZero();
-      *iterations = 0;
-      *residual = 0;
-      return true;
-    case Support::kPinned: {
-      PinnedNodeFunction<Map> f;
-      f.p = p.head<3>();
-      f.inertia = inertia;
-      f.inv_sqrt_inertia = inv_sqrt.head<3>();
-      f.dt = o.dt;
-      f.damping = half_c_dt_;
-      const double scale = f.inv_sqrt_inertia.cwiseProduct(f.p).norm();
-      xi->tail<3>().setZero();
-      if (scale == 0) {
-        xi->setZero();
-        *iterations = 0;
-        *residual = 0;
-        return true;
-      }
-      f.inv_scale = 1 / scale;
-      Vector3 w = xi->head<3>();
-      const bool ok = newton_solve(f, &w, o.tolerance, o.max_iterations, iterations, residual);
-      xi->head<3>() = w;
-      return ok;
-    }
-    case Support::kFree:
-      break;
-  }
-  FreeNodeFunction<Map> f;
-  f.p = p;
-  f.inertia = inertia;
-  f.inv_sqrt_inertia = inv_sqrt;
-  f.dt = o.dt;
-  f.damping = half_c_dt_;
-  const double scale = inv_sqrt.cwiseProduct(p).norm();
-  if (scale == 0) {  // p = 0: ξ = 0 solves (2.2) exactly
+  const Support support = d.support(a);
+  *iterations = 0;
+  *residual = 0;
+  auto at_rest = [&] {  // p = 0 (clamped, or nothing moves the node): ξ = 0 solves (2.2)
     xi->setZero();
-    *iterations = 0;
-    *residual = 0;
+    out->momentum.setZero();
+    out->step = Se3();
     return true;
+  };
+  if (support == Support::kClamped) return at_rest();
+  if (o.solver == NonlinearSolver::kNewton) {
+    // (2.5)–(2.8); a pinned node is the same solve with p_v = 0, hence v = 0.
+    Vector6 rhs = p;
+    if (support == Support::kPinned) rhs.tail<3>().setZero();
+    const double scale2 = rhs.cwiseAbs2().dot(inv_inertia_);
+    if (scale2 == 0) return at_rest();
+    // (2.9): the residual at ξ^{j−1} from the f kept by the last step, and the
+    // predictor ω₀ = ω^{j−1} − ((1+ĉ)𝕁_ω)⁻¹ r_ω.
+    const Vector6 r_prev = momentum_[a] + half_c_dt_ * inertia.cwiseProduct(*xi) - rhs;
+    const Vector3 w_prev = xi->head<3>();
+    const Vector3 w_pred =
+        w_prev - r_prev.head<3>().cwiseProduct(inv_inertia_.head<3>()) / (1 + half_c_dt_);
+    const NodeConstants c{inertia, inv_inertia_, o.dt, half_c_dt_};
+    ReducedNode<Map> node(rhs, c);
+    const bool ok = reduced_newton(node, w_pred, w_prev, r_prev.cwiseAbs2().dot(inv_inertia_),
+                                   o.tolerance, scale2, o.max_iterations, iterations, residual);
+    *xi = node.xi();
+    out->momentum = node.momentum();
+    out->step = node.step();
+    return ok;
   }
-  f.inv_scale = 1 / scale;
-  return newton_solve(f, xi, o.tolerance, o.max_iterations, iterations, residual);
+  bool ok = false;
+  if (support == Support::kPinned) {
+    PinnedNodeFunction<Map> f;
+    f.p = p.head<3>();
+    f.inertia = inertia;
+    f.inv_sqrt_inertia = inv_sqrt.head<3>();
+    f.dt = o.dt;
+    f.damping = half_c_dt_;
+    const double scale = f.inv_sqrt_inertia.cwiseProduct(f.p).norm();
+    xi->tail<3>().setZero();
+    if (scale == 0) return at_rest();
+    f.inv_scale = 1 / scale;
+    Vector3 w = xi->head<3>();
+    ok = newton_solve(f, &w, o.tolerance, o.max_iterations, iterations, residual);
+    xi->head<3>() = w;
+  } else {
+    FreeNodeFunction<Map> f;
+    f.p = p;
+    f.inertia = inertia;
+    f.inv_sqrt_inertia = inv_sqrt;
+    f.dt = o.dt;
+    f.damping = half_c_dt_;
+    const double scale = inv_sqrt.cwiseProduct(p).norm();
+    if (scale == 0) return at_rest();
+    f.inv_scale = 1 / scale;
+    ok = newton_solve(f, xi, o.tolerance, o.max_iterations, iterations, residual);
+  }
+  out->momentum = ExplicitNodeEquation<Map>::momentum(*xi, inertia, o.dt, nullptr);
+  out->step = Map::tau(Vector6(o.dt * *xi));
+  return ok;
 }
 
 template <typename Map>
 bool ExplicitScheme<Map>::solve_driven(int a, const Vector6& p, const Se3& target, Vector6* xi,
-                                       int* iterations, double* residual) const {
+                                       NodeStep* out, int* iterations, double* residual) const {
   const Discretisation& d = discretisation();
   const IntegratorOptions& o = options();
   const Se3& g = g_[a];
   *iterations = 0;
   *residual = 0;
+  auto finish = [&](bool ok) {
+    out->momentum = ExplicitNodeEquation<Map>::momentum(*xi, d.inertia(), o.dt, nullptr);
+    out->step = Map::tau(Vector6(o.dt * *xi));
+    return ok;
+  };
   if (d.support(a) == Support::kClamped) {
     *xi = Map::tau_inv(Se3(g.inverse() * target)) / o.dt;
-    return xi->allFinite();
+    return finish(xi->allFinite());
   }
   DrivenPinFunction<Map> f;
   f.p = p.head<3>();
@@ -477,42 +879,48 @@ bool ExplicitScheme<Map>::solve_driven(int a, const Vector6& p, const Se3& targe
                                  inv_sqrt_inertia_.tail<3>().cwiseProduct(pv).squaredNorm());
   if (scale == 0) {  // at rest and not moved: ξ = 0 solves it exactly
     xi->setZero();
-    return true;
+    return finish(true);
   }
   f.inv_scale = 1 / scale;
   Vector3 w = xi->head<3>();
-  const bool ok = newton_solve(f, &w, o.tolerance, o.max_iterations, iterations, residual);
+  const bool ok =
+      o.solver == NonlinearSolver::kNewton
+          ? functor_newton(f, &w, o.tolerance, o.max_iterations, iterations, residual)
+          : newton_solve(f, &w, o.tolerance, o.max_iterations, iterations, residual);
   *xi = twist<double>(w, driven_pin_velocity<Map>(w, f.translation, o.dt, nullptr));
-  return ok && xi->allFinite();
+  return finish(ok && xi->allFinite());
 }
 
 template <typename Map>
 StepStatus ExplicitScheme<Map>::do_step(double) {
   const Discretisation& d = discretisation();
+  const Vector6& inertia = d.inertia();
   const double dt = options().dt;
   const double t = time();
   const int N = d.elements();
+  const bool loads = d.has_loads();
   StepStatus status;
   double dissipated = 0, driver_work = 0;
   const auto solve_start = std::chrono::steady_clock::now();
   for (int a = 0; a <= N; ++a) {
     // (2.2): p_a = π_a^− + (Δt/m_a)[dτ⁻¹_{ℓη_a}ᵀλ_a − dτ⁻¹_{−ℓη_{a−1}}ᵀλ_{a−1} + f_a]
     // load_[a] is the spatial load at t, kept from the previous step's work.
-    Vector6 force = Discretisation::to_body(g_[a], load_[a]);
+    Vector6 force = loads ? Discretisation::to_body(g_[a], load_[a]) : Vector6::Zero();
     if (a < N) force += stress_left_[a];
     if (a > 0) force -= stress_right_[a - 1];
-    const double m = d.node_length(a);
-    Vector6 p = pi_minus_[a] + (dt / m) * force;
+    Vector6 p = pi_minus_[a] + dt_over_m_[a] * force;
     // (2.4): the ξ^{j−1} half of −½cΔt𝕁(ξ^{j−1} + ξ^j) is known.
-    if (half_c_dt_ != 0) p -= half_c_dt_ * d.inertia().cwiseProduct(xi_[a]);
-    const EndMotion* drive = a == 0 ? motion_[0] : (a == N ? motion_[1] : nullptr);
+    if (half_c_dt_ != 0) p -= half_c_dt_ * inertia.cwiseProduct(xi_[a]);
+    const int end = a == 0 ? 0 : (a == N ? 1 : -1);
+    const EndMotion* drive = end >= 0 ? motion_[end] : nullptr;
     Se3 target;
-    if (drive) target = drive->pose(motion_origin_[a == 0 ? 0 : 1], t + dt);
+    if (drive) target = drive->pose(motion_origin_[end], t + dt);
     xi_next_[a] = xi_[a];  // initial guess: the previous step's twist
+    NodeStep node;
     int iterations = 0;
     double residual = 0;
-    const bool ok = drive ? solve_driven(a, p, target, &xi_next_[a], &iterations, &residual)
-                          : solve_node(a, p, &xi_next_[a], &iterations, &residual);
+    const bool ok = drive ? solve_driven(a, p, target, &xi_next_[a], &node, &iterations, &residual)
+                          : solve_node(a, p, &xi_next_[a], &node, &iterations, &residual);
     status.max_iterations = std::max(status.max_iterations, iterations);
     if (residual >= status.max_residual || !std::isfinite(residual)) {
       status.max_residual = residual;
@@ -527,44 +935,38 @@ StepStatus ExplicitScheme<Map>::do_step(double) {
       status.worst_node = a;
       status.max_residual = residual;
       status.message = os.str();
-      return status;  // state unchanged
+      return status;  // state unchanged (g_next_, xi_next_, pi_next_ are scratch)
     }
     // Centred work over [t − Δt/2, t + Δt/2] along ξ̄ = ½(ξ^{j−1} + ξ^j).
+    const double m = d.node_length(a);
     const Vector6 xi_mean = 0.5 * (xi_[a] + xi_next_[a]);
     if (half_c_dt_ != 0)
-      dissipated += 2 * half_c_dt_ * m * xi_mean.dot(d.inertia().cwiseProduct(xi_mean));
+      dissipated += 2 * half_c_dt_ * m * xi_mean.dot(inertia.cwiseProduct(xi_mean));
+    // g^{j+1} = g^j τ(Δtξ^j); π^− = dτ⁻¹_{−x}ᵀ𝕁ξ = Ad_{τ(x)}ᵀ dτ⁻¹_xᵀ𝕁ξ (identity (1)):
+    // the second form makes Ad*_{g^{j+1}⁻¹} π^− = Ad*_{g^j⁻¹} dτ⁻¹_xᵀ𝕁ξ hold to one rounding.
+    g_next_[a] = g_[a] * node.step;
+    pi_next_[a] = coadjoint<double>(node.step, node.momentum);
+    momentum_next_[a] = node.momentum;
     if (drive) {
       // Reaction of the driver: the residual of the constrained rows.
-      Vector6 f = ExplicitNodeEquation<Map>::momentum(xi_next_[a], d.inertia(), dt, nullptr);
-      if (half_c_dt_ != 0) f += half_c_dt_ * d.inertia().cwiseProduct(xi_next_[a]);
+      Vector6 f = node.momentum;
+      if (half_c_dt_ != 0) f += half_c_dt_ * inertia.cwiseProduct(xi_next_[a]);
       driver_work += m * (f - p).dot(xi_mean);
-    }
-  }
-  status.solve_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
-  // Commit: g^{j+1} = g^j τ(Δt ξ^j), π^− = dτ⁻¹_{−Δtξ}ᵀ 𝕁ξ, strains of g^{j+1}.
-  for (int a = 0; a <= N; ++a) {
-    const Vector6 x = dt * xi_next_[a];
-    const Se3 step = Map::tau(x);
-    g_next_[a] = g_[a] * step;
-    // Driven ends land exactly on the prescribed pose / position.
-    if (const EndMotion* drive = a == 0 ? motion_[0] : (a == N ? motion_[1] : nullptr)) {
-      const Se3 target = drive->pose(motion_origin_[a == 0 ? 0 : 1], t + dt);
+      // Driven ends land exactly on the prescribed pose / position.
       if (d.support(a) == Support::kClamped)
         g_next_[a] = target;
       else
         g_next_[a].r = target.r;
     }
-    // π^− = dτ⁻¹_{−x}ᵀ𝕁ξ = Ad_{τ(x)}ᵀ dτ⁻¹_xᵀ𝕁ξ (identity (1)); the second form
-    // makes Ad*_{g^{j+1}⁻¹} π^− = Ad*_{g^j⁻¹} dτ⁻¹_xᵀ𝕁ξ hold to one rounding.
-    pi_minus_[a] = coadjoint<double>(
-        step, Map::dtau_inv_transpose_times(x, Vector6(d.inertia().cwiseProduct(xi_next_[a]))));
   }
+  status.solve_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
   // External work, trapezoidal in the load along the discrete path.
   work_prev_ = work_;
   if (d.has_loads()) {
+    d.spatial_loads(t + dt, load_next_);
     for (int a = 0; a <= N; ++a) {
-      const Vector6 next = d.spatial_load(a, t + dt);
+      const Vector6& next = load_next_[a];
       const Vector6 mean = 0.5 * (load_[a] + next);
       const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
       work_ += mean.tail<3>().dot(g_next_[a].r - g_[a].r) + mean.head<3>().dot(g_[a].R * theta);
@@ -573,6 +975,8 @@ StepStatus ExplicitScheme<Map>::do_step(double) {
   }
   std::swap(g_, g_next_);
   std::swap(xi_, xi_next_);
+  std::swap(pi_minus_, pi_next_);
+  std::swap(momentum_, momentum_next_);
   potential_prev_ = potential_;
   double viscous = 0;
   update_stress(g_, &potential_, &viscous);
@@ -599,7 +1003,7 @@ Diagnostics ExplicitScheme<Map>::diagnostics() const {
 template <typename Map>
 void ExplicitScheme<Map>::refresh_loads() {
   const Discretisation& d = discretisation();
-  for (int a = 0; a < d.nodes(); ++a) load_[a] = d.spatial_load(a, time());
+  d.spatial_loads(time(), load_);
 }
 
 template class ExplicitScheme<CayleyMap>;

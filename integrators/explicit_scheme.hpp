@@ -20,8 +20,63 @@
 ///   dτ⁻¹_{Δt ξ}ᵀ 𝕁 ξ = p_a,   p_a = π_a^− + (Δt/m_a)[ dτ⁻¹_{ℓη_a}ᵀλ_a − dτ⁻¹_{−ℓη_{a−1}}ᵀλ_{a−1} + f_a ]   (2.2)
 /// </pre>
 /// with π_a^− = dτ⁻¹_{−Δt ξ^{j−1}}ᵀ 𝕁 ξ^{j−1} (at j = 0: 𝕁 ξ(0), the discrete
-/// Legendre transform of the initial velocity), by ceres::TinySolver, then
-/// g_a^{j+1} = g_a^j τ(Δt ξ_a^j).
+/// Legendre transform of the initial velocity), then g_a^{j+1} = g_a^j τ(Δt ξ_a^j).
+///
+/// Node solve (IntegratorOptions::solver). Both solvers run Newton's method
+/// to the test ‖𝕁^{−½}(F(ξ) − p)‖ < tol ‖𝕁^{−½}p‖ with F the left side of
+/// (2.2) (plus ½cΔt𝕁ξ, (2.4)); a node that has not met it after
+/// max_iterations Newton steps fails the step. Below the tolerance the native
+/// solver goes on while an iteration still gains tenfold, down to tol/100, as
+/// TinySolver's second iteration does in practice: a residual left at the
+/// tolerance repeats its direction from step to step and the momentum map
+/// integrates it (5e-10 relative over 6000 steps of the 3-D flying
+/// spaghetti, against 1e-14 at round-off). kCeres: ceres::TinySolver
+/// on the six rows (Levenberg–Marquardt with a 10³⁰ trust region: Newton
+/// through the normal equations). kNewton (default): with x = Δtξ = (x_ω, x_v),
+/// m = 𝕁ξ = (m_ω, m_v), ĉ = ½cΔt, α = 1 + ĉ, the three linear rows of (2.2)
+/// are linear in m_v for a given ω: their block of dτ⁻¹_x is A(x_ω) =
+/// I − ½x_ω^ (Cayley), J(x_ω)⁻¹ (exp), so Aᵀ = I + ½X + γX² with X = x_ω^,
+/// γ = 0 (Cayley), γ = d(θ²) (exp, the J⁻¹ coefficient), θ = |x_ω|:
+/// <pre>
+///   (αI + ½X + γX²) m_v = p_v
+///   ⇒ m_v(ω) = a₀p_v + a₁ x_ω×p_v + a₂ x_ω×(x_ω×p_v),                          (2.5)
+///     a₀ = 1/α, a₁ = −½/D, a₂ = (¼ − γg)/(αD),  g = α − γθ²,  D = g² + ¼θ²
+/// </pre>
+/// (the eigenvalues of X are 0, ±iθ; exp without damping: a₁ = −(1−cosθ)/θ²,
+/// a₂ = (θ − sinθ)/θ³, i.e. m_v = J(x_ω)ᵀp_v). That leaves the three rotational
+/// rows in ω alone, R(ω) = F_ω(ω, v(ω)) − p_ω with v = 𝕁_v⁻¹m_v(ω), solved by
+/// Newton with a 3×3 direct solve (cofactors):
+/// <pre>
+///   R'(ω) Δ = −R(ω),   R' = ∂_ωF_ω + ∂_vF_ω G,   G = ∂v/∂ω = −Δt 𝕁_v⁻¹ (αI + ½X + γX²)⁻¹ ∂_{x_ω}(Aᵀm_v)|_{m_v}   (2.6)
+/// </pre>
+/// Along v(ω) the linear rows hold exactly, Aᵀm_v = p_v − ĉm_v =: q, which
+/// makes the coupling terms simple. Cayley, b = ½x_ω, h = ½Δt, u = ½x_v:
+/// <pre>
+///   F_ω = αm_ω + b×m_ω + b(b·m_ω) + u×q
+///   R'  = α𝕁_ω + b^𝕁_ω − h m_ω^ + Δt b m_ωᵀ + h(b·m_ω) I − h²(q^𝕁_v⁻¹ + ĉ v^) C⁻¹m_v^,     (2.7)
+///   C⁻¹ = (αI + b^)⁻¹ = (α²I − αb^ + bbᵀ)/(α(α² + |b|²))
+/// </pre>
+/// Exp (W = x_ω^, V = x_v^, Qᵀ of ExpMap::dtau_inv_transpose_times):
+/// <pre>
+///   F_ω = J⁻ᵀ(m_ω − Qᵀq) + ĉm_ω
+///   R'  = Δt ∂_ω(J⁻ᵀy)|_y + J⁻ᵀ[𝕁_ω − Δt(D_ω + D_v G) + ĉ Qᵀ 𝕁_v G] + ĉ𝕁_ω,   y = m_ω − Qᵀq     (2.8)
+/// </pre>
+/// with D_ω = ∂_{x_ω}(Qᵀq), D_v = ∂_{x_v}(Qᵀq) at fixed q (the chain rule of
+/// exp_momentum's ∂_x(Qᵀa), written through p^r^ = r pᵀ − (p·r)I as a hat,
+/// a multiple of I and two outer products; explicit_scheme.cpp). Newton starts
+/// from a predictor that costs no evaluation: the last step kept
+/// f(ξ^{j−1}) = dτ⁻¹_{Δtξ^{j−1}}ᵀ𝕁ξ^{j−1}, so the residual at the old guess is
+/// known, r⁻ = f(ξ^{j−1}) + ĉ𝕁ξ^{j−1} − p, and one step with the leading term
+/// (1 + ĉ)𝕁_ω of R' gives
+/// <pre>
+///   ω₀ = ω^{j−1} − ((1 + ĉ)𝕁_ω)⁻¹ r⁻_ω,                                                     (2.9)
+/// </pre>
+/// kept when its residual is below that of ξ^{j−1} (else Newton starts from
+/// ω^{j−1}, as TinySolver does). Its error is O(Δt|ξ|) times that of ξ^{j−1},
+/// so one Newton step usually reaches round-off. The step's F(ξ), its pose
+/// τ(x) and the coefficients of x_ω are computed once and kept for the commit. A pinned node is the same solve with p_v = 0 (then
+/// m_v = 0, v = 0: its three rotational rows); a driven pin runs Newton with
+/// the 3×3 chained Jacobian of DrivenPinFunction and the same direct solve.
 ///
 /// Boundary nodes: pinned keeps the three rotational rows of (2.2) with v = 0;
 /// clamped has ξ = 0 (unless driven, below).
@@ -98,11 +153,13 @@ struct ExplicitNodeEquation {
 };
 
 namespace detail {
-/// f(ξ) = dτ⁻¹_{Δtξ}ᵀ 𝕁 ξ and ∂f/∂ξ by automatic differentiation (ceres::Jet):
-/// the reference the hand-derived Jacobians of both maps are tested against
-/// (tests/exp_jacobian_test.cpp). Instantiated for CayleyMap and ExpMap.
+/// The native solver's reduced node equation (2.5)–(2.8): R(ω) = F_ω(ω, v(ω)) − p_ω
+/// with v(ω) from (2.5) (returned in *v) and, if `jacobian` is non-null, R'(ω).
+/// `damping` is ½cΔt. Exposed for tests/exp_jacobian_test.cpp, which checks R'
+/// against the Schur complement of the ceres::Jet Jacobian of (2.2).
 template <typename Map>
-Vector6 autodiff_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matrix6* J);
+Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6& inertia, double dt,
+                              double damping, Vector3* v, Matrix3* jacobian);
 }  // namespace detail
 
 /// The explicit scheme for retraction Map.
@@ -120,13 +177,21 @@ class ExplicitScheme final : public Integrator {
   /// h is always options().dt (no subdivision: the scheme is CFL-bounded).
   StepStatus do_step(double h) override;
   void refresh_loads() override;
-  /// Solves (2.2) at node a for ξ (in: initial guess, out: solution); p is
-  /// the right-hand side with the mass-proportional term of ξ^{j−1} moved to it.
-  bool solve_node(int a, const Vector6& p, Vector6* xi, int* iterations, double* residual) const;
+  /// What a node solve hands to the commit: f = dτ⁻¹_{Δtξ}ᵀ𝕁ξ at the solution
+  /// (without the damping term) and the step τ(Δtξ).
+  struct NodeStep {
+    Vector6 momentum;
+    Se3 step;
+  };
+  /// Solves (2.2) at node a for ξ (in: initial guess, out: solution) with the
+  /// solver of options().solver; p is the right-hand side with the
+  /// mass-proportional term of ξ^{j−1} moved to it.
+  bool solve_node(int a, const Vector6& p, Vector6* xi, NodeStep* out, int* iterations,
+                  double* residual) const;
   /// A driven end node: ξ from the target pose g(t_{j+1}) (clamp) or its
   /// position with the three rotational rows solved (pin).
-  bool solve_driven(int a, const Vector6& p, const Se3& target, Vector6* xi, int* iterations,
-                    double* residual) const;
+  bool solve_driven(int a, const Vector6& p, const Se3& target, Vector6* xi, NodeStep* out,
+                    int* iterations, double* residual) const;
   /// Strains of g (the poses of the next step) → stress_left_, stress_right_
   /// (elastic + Kelvin–Voigt), the stored energy and the Kelvin–Voigt
   /// dissipation of the step just taken; shifts the strain history.
@@ -134,14 +199,19 @@ class ExplicitScheme final : public Integrator {
 
   std::vector<Se3> g_, g_next_;
   std::vector<Vector6> xi_, xi_next_;
-  /// π_a^−: the left discrete momentum of each node (body frame).
-  std::vector<Vector6> pi_minus_;
+  /// π_a^−: the left discrete momentum of each node (body frame), and the
+  /// next step's while it is being solved.
+  std::vector<Vector6> pi_minus_, pi_next_;
+  /// f = dτ⁻¹_{Δtξ}ᵀ𝕁ξ at each node's last twist (the predictor (2.9)), and the next.
+  std::vector<Vector6> momentum_, momentum_next_;
   /// Per-element stress pushed to its two nodes: dτ⁻¹_{ℓη}ᵀλ and dτ⁻¹_{−ℓη}ᵀλ.
   std::vector<Vector6> stress_left_, stress_right_;
   /// Spatial load (moment, force) of each node at time().
   std::vector<Vector6> load_;
-  /// 𝕁^{−½}, the scaling of the node residuals.
-  Vector6 inv_sqrt_inertia_ = Vector6::Ones();
+  std::vector<Vector6> load_next_;  ///< scratch: the loads at t + Δt
+  /// 𝕁^{−½} and 𝕁⁻¹ (the scaling of the node residuals), Δt/m_a, 1/ℓ_e.
+  Vector6 inv_sqrt_inertia_ = Vector6::Ones(), inv_inertia_ = Vector6::Ones();
+  std::vector<double> dt_over_m_, inv_length_;
   double potential_prev_ = 0, potential_ = 0;
   double work_ = 0, work_prev_ = 0;
   /// Damping: diag(τ)ℂ/Δt of (2.3), ½cΔt of (2.4), and whether each is on.

@@ -1,23 +1,31 @@
 // The hand-derived Jacobian of f(ξ) = dexp⁻¹_{Δtξ}ᵀ 𝕁ξ (exp_momentum, behind
 // ExplicitNodeEquation<ExpMap>::momentum) against the ceres::Jet reference
-// detail::autodiff_momentum<ExpMap>, at random ξ, inertias and Δt, for
+// testing::autodiff_momentum<ExpMap>, at random ξ, inertias and Δt, for
 // rotation increments θ = |Δtω| from 1e-9 to 3 and on both sides of the
 // series thresholds θ² = 0.25 and θ² = 1. Also the θ²-derivative series and
-// closed forms of se3_impl.hpp against 50-digit reference values.
+// closed forms of se3_impl.hpp against 50-digit reference values, and the
+// native node solver's reduced equation (2.5)–(2.8) of explicit_scheme.hpp
+// (both maps, with and without damping, pinned): v(ω) solves the linear rows,
+// R(ω) is the rotational residual and R'(ω) the Schur complement of the Jet
+// Jacobian of the six rows.
 
 #include <gtest/gtest.h>
 
 #include <ceres/jet.h>
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <random>
 #include <sstream>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 #include "integrators/explicit_scheme.hpp"
 #include "liebeam/retraction.hpp"
+#include "testing/autodiff_momentum.hpp"
 
 namespace liebeam {
 namespace {
@@ -63,7 +71,7 @@ TEST(ExpJacobian, MatchesJetAtRandomPoints) {
       for (int i = 0; i < 6; ++i) inertia[i] = std::pow(10.0, logu(rng));
       Matrix6 Ja, Jj;
       const Vector6 fa = ExplicitNodeEquation<ExpMap>::momentum(xi, inertia, dt, &Ja);
-      const Vector6 fj = detail::autodiff_momentum<ExpMap>(xi, inertia, dt, &Jj);
+      const Vector6 fj = testing::autodiff_momentum<ExpMap>(xi, inertia, dt, &Jj);
       const Vector6 f0 = ExplicitNodeEquation<ExpMap>::momentum(xi, inertia, dt, nullptr);
       ASSERT_TRUE(Ja.allFinite()) << "theta " << theta;
       // The value is the same function with and without the Jacobian, and
@@ -113,7 +121,7 @@ TEST(ExpJacobian, PureRotationAndPureTranslation) {
       const Vector6 inertia(0.3, 0.2, 0.5, 7, 11, 13);
       Matrix6 Ja, Jj;
       ExplicitNodeEquation<ExpMap>::momentum(xi, inertia, dt, &Ja);
-      detail::autodiff_momentum<ExpMap>(xi, inertia, dt, &Jj);
+      testing::autodiff_momentum<ExpMap>(xi, inertia, dt, &Jj);
       EXPECT_LE(relative_difference(Ja, Jj), kTolerance) << "theta " << theta << " mode " << mode;
     }
   }
@@ -191,9 +199,102 @@ TEST(ExpJacobian, CayleyStillMatchesJet) {
     }
     Matrix6 Ja, Jj;
     ExplicitNodeEquation<CayleyMap>::momentum(xi, inertia, 1e-3, &Ja);
-    detail::autodiff_momentum<CayleyMap>(xi, inertia, 1e-3, &Jj);
+    testing::autodiff_momentum<CayleyMap>(xi, inertia, 1e-3, &Jj);
     EXPECT_LE(relative_difference(Ja, Jj), kTolerance);
   }
+}
+
+// The native solver's reduced node equation: at random ξ = (ω, v) (the same
+// regimes as above) take p_v from the linear rows of F(ξ) = f(ξ) + ĉ𝕁ξ and a
+// random p_ω; then (2.5) must give back v, R(ω) must be F_ω − p_ω, and R'(ω)
+// the Schur complement J_ωω − J_ωv J_vv⁻¹ J_vω of the Jet Jacobian of F (the
+// derivative of the rotational rows along the solution of the linear ones).
+// A pinned node is the case p_v = 0 (then v = 0 and R' = J_ωω).
+template <typename Map>
+void check_reduced_node(double max_theta, double* worst_out, double* worst_part_out) {
+  std::mt19937_64 rng(std::is_same_v<Map, ExpMap> ? 31 : 37);
+  std::uniform_real_distribution<double> unit(-1, 1), logu(-4, 2), logdt(-6, 0), lin(0, 2);
+  double worst = 0, worst_part = 0;
+  int cases = 0;
+  for (double theta : rotation_increments()) {
+    if (theta > max_theta) continue;
+    for (int rep = 0; rep < 120; ++rep) {
+      const double dt = std::pow(10.0, logdt(rng));
+      const double damping = rep % 3 == 0 ? 0.0 : std::pow(10.0, -6 + 5 * lin(rng) / 2);
+      const bool pinned = rep % 7 == 0;
+      Vector3 dir(unit(rng), unit(rng), unit(rng));
+      Vector3 vdir(unit(rng), unit(rng), unit(rng));
+      const double vmag = pinned ? 0.0 : (rep % 5 == 0 ? 1e-9 : lin(rng));
+      Vector6 xi;
+      xi.head<3>() = (theta / dt) * dir.normalized();
+      xi.tail<3>() = (vmag / dt) * vdir.normalized();
+      Vector6 inertia;
+      for (int i = 0; i < 6; ++i) inertia[i] = std::pow(10.0, logu(rng));
+      Matrix6 J;
+      Vector6 F = testing::autodiff_momentum<Map>(xi, inertia, dt, &J);
+      F += damping * inertia.cwiseProduct(xi);
+      J.diagonal() += damping * inertia;
+      Vector6 p;
+      p.tail<3>() = F.tail<3>();
+      for (int i = 0; i < 3; ++i) p[i] = F[i] * (1 + 0.1 * unit(rng)) + 0.1 * inertia[i] * unit(rng) / dt;
+      if (pinned) p.tail<3>().setZero();
+      Vector3 v;
+      Matrix3 Ra;
+      const Vector3 R = detail::reduced_node_residual<Map>(xi.head<3>(), p, inertia, dt, damping, &v, &Ra);
+      const std::string where = "theta " + std::to_string(theta) + " dt " + std::to_string(dt) +
+                                " vmag " + std::to_string(vmag) + " damping " + std::to_string(damping) +
+                                (pinned ? " pinned" : "");
+      ASSERT_TRUE(Ra.allFinite()) << where;
+      // (2.5) gives back the linear momentum 𝕁_v v to round-off of p_v (v itself
+      // only to that over the smallest inertia: the inertias span 10⁶ here), and
+      // R the rotational rows to round-off of their terms, with v's error
+      // δv ~ ε|p_v|/min 𝕁_v carried by u × q, of size ½Δt|δv||p_v|.
+      const Vector3 Iv = inertia.tail<3>();
+      EXPECT_LE(Iv.cwiseProduct(v - xi.tail<3>()).norm(), 1e-14 * p.tail<3>().norm() + 1e-300)
+          << where;
+      const double row_scale = F.head<3>().norm() + p.head<3>().norm() +
+                               0.5 * dt * p.tail<3>().squaredNorm() / Iv.minCoeff();
+      EXPECT_LE((R - (F.head<3>() - p.head<3>())).norm(), 1e-13 * row_scale) << where;
+      const Matrix3 Jww = J.topLeftCorner<3, 3>(), Jwv = J.topRightCorner<3, 3>();
+      const Matrix3 Jvw = J.bottomLeftCorner<3, 3>(), Jvv = J.bottomRightCorner<3, 3>();
+      Matrix6 S6 = Matrix6::Zero();
+      const Matrix3 S = pinned ? Jww : Matrix3(Jww - Jwv * Jvv.partialPivLu().solve(Jvw));
+      S6.topLeftCorner<3, 3>() = S;
+      Matrix6 A6 = Matrix6::Zero();
+      A6.topLeftCorner<3, 3>() = Ra;
+      const double e = relative_difference(A6, S6);
+      worst = std::max(worst, e);
+      ++cases;
+      EXPECT_LE(e, kTolerance) << where << "\nreduced\n" << Ra << "\nSchur\n" << S;
+      // The Δt part alone (R' − (A_ωωᵀ + ĉ)𝕁_ω), where it is not swamped.
+      Matrix6 Z = Matrix6::Zero();
+      Z.topLeftCorner<3, 3>() =
+          Map::dtau_inv(Vector6(dt * xi)).transpose().template topLeftCorner<3, 3>() *
+          inertia.head<3>().asDiagonal();
+      Z.topLeftCorner<3, 3>().diagonal() += damping * inertia.head<3>();
+      if ((S6 - Z).cwiseAbs().maxCoeff() > 1e-2 * S6.cwiseAbs().maxCoeff()) {
+        const double ed = relative_difference(A6 - Z, S6 - Z);
+        worst_part = std::max(worst_part, ed);
+        EXPECT_LE(ed, 1e-10) << where;
+      }
+    }
+  }
+  std::cout << Map::kName << ": " << cases << " reduced-node cases, worst relative difference "
+            << worst << " (Δt part alone: " << worst_part << ")\n";
+  *worst_out = worst;
+  *worst_part_out = worst_part;
+}
+
+TEST(ReducedNodeJacobian, ExpMatchesSchurComplementOfJet) {
+  double worst = 0, part = 0;
+  check_reduced_node<ExpMap>(3.0, &worst, &part);
+  EXPECT_LE(worst, kTolerance);
+}
+
+TEST(ReducedNodeJacobian, CayleyMatchesSchurComplementOfJet) {
+  double worst = 0, part = 0;
+  check_reduced_node<CayleyMap>(3.0, &worst, &part);
+  EXPECT_LE(worst, kTolerance);
 }
 
 }  // namespace

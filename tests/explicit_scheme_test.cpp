@@ -4,7 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <utility>
+#include <vector>
 
 #include "integrators/explicit_scheme.hpp"
 #include "liebeam/integrator.hpp"
@@ -172,6 +176,99 @@ TEST_P(ExplicitScheme_, EnergyBalanceWithPinnedEndAndLoads) {
   EXPECT_LE(max_err[0] / max_err[1], 4.5) << max_err[0] << " " << max_err[1];
 }
 
+// The native node solver (kNewton: Newton on the reduced equation (2.5)–(2.9),
+// 3×3 direct solves) and ceres::TinySolver (kCeres) solve the same equations
+// to the same test: over 300 steps they find the same poses to 1e-12 relative
+// and the same momentum-map conservation (free beam), and the same energy
+// balance with a pinned end, mass damping, Kelvin–Voigt and a driven pin.
+struct SolverRun {
+  std::vector<Se3> poses;
+  Diagnostics start, end;
+  double momentum_drift = 0;  ///< max_k |J^k − J^0| / |J^0|
+  int max_iterations = 0;
+};
+
+SolverRun run_with_solver(const BeamModel& m, const InitialConditions& ic, IntegratorOptions o,
+                          NonlinearSolver solver, int steps) {
+  o.solver = solver;
+  auto integrator = make_integrator(m, ic, o);
+  SolverRun out;
+  out.start = integrator->diagnostics();
+  for (int k = 0; k < steps; ++k) {
+    out.max_iterations = std::max(out.max_iterations, integrator->step().max_iterations);
+    const Vector6 J = integrator->diagnostics().momentum;
+    out.momentum_drift =
+        std::max(out.momentum_drift, (J - out.start.momentum).norm() / out.start.momentum.norm());
+  }
+  out.end = integrator->diagnostics();
+  out.poses = integrator->poses();
+  return out;
+}
+
+/// max over nodes of |r_N − r_C| / max|r| and ‖R_N − R_C‖_max.
+std::pair<double, double> pose_difference(const std::vector<Se3>& a, const std::vector<Se3>& b) {
+  double dr = 0, dR = 0, scale = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    dr = std::max(dr, (a[i].r - b[i].r).norm());
+    dR = std::max(dR, (a[i].R - b[i].R).cwiseAbs().maxCoeff());
+    scale = std::max(scale, b[i].r.norm());
+  }
+  return {dr / scale, dR};
+}
+
+TEST_P(ExplicitScheme_, NativeNewtonAndTinySolverFindTheSameSteps) {
+  {
+    SCOPED_TRACE("free beam");
+    auto beam = random_curved_beam(17, 8);
+    const SolverRun n = run_with_solver(beam.model, beam.initial, options(1e-3),
+                                        NonlinearSolver::kNewton, 300);
+    const SolverRun c = run_with_solver(beam.model, beam.initial, options(1e-3),
+                                        NonlinearSolver::kCeres, 300);
+    const auto [dr, dR] = pose_difference(n.poses, c.poses);
+    std::cout << to_string(GetParam()) << " free: poses differ by " << dr << " (r), " << dR
+              << " (R); momentum drift newton " << n.momentum_drift << ", ceres "
+              << c.momentum_drift << "; max iterations " << n.max_iterations << " / "
+              << c.max_iterations << "\n";
+    EXPECT_LE(dr, 1e-12);
+    EXPECT_LE(dR, 1e-12);
+    EXPECT_LE(n.momentum_drift, 1e-13);
+    EXPECT_LE(c.momentum_drift, 1e-13);
+    EXPECT_LE((n.end.momentum - c.end.momentum).norm(), 1e-13 * c.end.momentum.norm());
+    EXPECT_GT((n.poses[4].r - beam.model.reference.poses[4].r).norm(), 1e-2);  // it moved
+  }
+  {
+    SCOPED_TRACE("pinned end, damping, driven pin");
+    auto beam = random_curved_beam(23, 8);
+    beam.model.start = Support::kPinned;
+    beam.model.end = Support::kPinned;
+    beam.model.damping.mass_proportional = 0.05;
+    beam.model.damping.kelvin_voigt.setConstant(1e-4);
+    EndMotion drive;
+    drive.displacement = Vector3(0, 0.2, 0.1);
+    drive.displacement_profile = TimeProfile::table({0, 0.1, 0.2, 0.3}, {0, 1, -1, 0});
+    beam.model.end_motion = drive;
+    beam.model.loads.push_back(
+        Load{Load::Kind::kGravity, 0, Vector3(0, 0, -9.81), TimeProfile::constant()});
+    const SolverRun n = run_with_solver(beam.model, beam.initial, options(1e-3),
+                                        NonlinearSolver::kNewton, 300);
+    const SolverRun c = run_with_solver(beam.model, beam.initial, options(1e-3),
+                                        NonlinearSolver::kCeres, 300);
+    const auto [dr, dR] = pose_difference(n.poses, c.poses);
+    const double scale = c.end.kinetic + c.end.potential;
+    std::cout << to_string(GetParam()) << " pinned/damped/driven: poses differ by " << dr
+              << " (r), " << dR << " (R); energy balance newton "
+              << (n.end.total() - n.start.total()) / scale << ", ceres "
+              << (c.end.total() - c.start.total()) / scale << "; max iterations "
+              << n.max_iterations << " / " << c.max_iterations << "\n";
+    EXPECT_LE(dr, 1e-12);
+    EXPECT_LE(dR, 1e-12);
+    EXPECT_LE(std::abs(n.end.total() - c.end.total()), 1e-12 * scale);
+    EXPECT_LE(std::abs(n.end.dissipated - c.end.dissipated), 1e-12 * scale);
+    EXPECT_GT(c.end.dissipated, 0);
+    EXPECT_GT(std::abs(c.end.external_work), 1e-3 * scale);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(BothMaps, ExplicitScheme_,
                          ::testing::Values(RetractionKind::kCayley, RetractionKind::kExp),
                          map_name);
@@ -253,13 +350,13 @@ TEST(ExplicitSchemeFailure, NonConvergedSolveThrowsAndKeepsState) {
   auto beam = testing::random_curved_beam(1, 4);
   IntegratorOptions o;
   o.dt = 1e-3;
-  o.max_iterations = 1;
-  o.tolerance = 1e-15;
+  o.max_iterations = 2;
+  o.tolerance = 1e-18;  // below the round-off of the node residuals: cannot be met
   auto integrator = make_integrator(beam.model, beam.initial, o);
   const std::vector<Se3> before = integrator->poses();
   try {
     integrator->step();
-    FAIL() << "a one-iteration solve to 1e-15 converged";
+    FAIL() << "a solve to 1e-18 converged";
   } catch (const StepFailure& f) {
     EXPECT_EQ(f.step(), 0);
     const std::string msg = f.what();
