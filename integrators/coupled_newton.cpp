@@ -70,6 +70,9 @@ void BlockThomas::solve(std::span<Vector6> x) const {
 namespace {
 
 constexpr double kStallGain = 0.1;  ///< an iteration that gains less than 10× has stalled
+/// The empirical round-off test applies up to this multiple of the tolerance
+/// (floors seen: ≤ 10× the tolerance at 1e-13 on the piano string).
+constexpr double kFloorReach = 1e3;
 
 /// ½ Σ ‖w ⊙ r‖² / σ_a², σ_a the nodes' scales fixed for the solve.
 double merit(const CoupledSystem& s, std::span<const Vector6> r, std::span<const double> inv_scale) {
@@ -227,6 +230,15 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
         accepted = true;
         break;
       }
+      if (!fresh && it > 1 && rel <= o.tolerance) {
+        // A kept Jacobian's full step that does not decrease the merit at a
+        // point already within the tolerance: the point is at its floor (the
+        // stopping rule's stall), and a fresh Jacobian would only confirm it.
+        back_to_point();
+        rep.converged = true;
+        rep.iterations = it - 1;
+        return rep;
+      }
       if (!fresh) {  // a kept Jacobian: refresh it before shortening the step
         if (!refresh(s, &rep)) break;
         fresh = true;
@@ -240,10 +252,13 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
         // system's round-off test holds, or if the residual moves by a
         // quarter of itself under a step 1024 times shorter than Newton's
         // (a smooth residual would move by 1/1024 of itself: the Newton
-        // correction is below what the evaluation resolves).
+        // correction is below what the evaluation resolves). The second
+        // test only near the tolerance (rel ≤ kFloorReach·tolerance): far
+        // from a solution a nearly singular Jacobian gives a huge δ, and
+        // δ/1024 then moves any residual.
         back_to_point();
         bool floor = s.within_noise();
-        if (!floor) {
+        if (!floor && rel <= kFloorReach * o.tolerance) {
           for (int a = 0; a < n; ++a) trial_[a] = u_[a] + delta_[a] / 1024;
           s.set_point(trial_);
           if (s.evaluate(r_trial_, nullptr)) {

@@ -26,9 +26,13 @@
 ///     retried with a fresh Jacobian, then shortened (Armijo, quadratic
 ///     interpolation). At the rounding floor no step decreases the merit; a
 ///     fresh Newton step that does not is then checked by the system's
-///     round-off test and by an empirical one (the residual moves by a
-///     quarter of itself under a step 1024 times shorter than Newton's),
-///     and the point is accepted if either holds.
+///     round-off test and, within 1000× the tolerance, by an empirical one
+///     (the residual moves by a quarter of itself under a step 1024 times
+///     shorter than Newton's: the correction is below what the evaluation
+///     resolves), and the point is accepted if either holds. Farther out a
+///     nearly singular Jacobian makes δ/1024 large enough to move any
+///     residual, so there the line search goes on (and the step fails, to be
+///     subdivided, if it cannot decrease the merit).
 ///   - kCeres (reference): one ceres::Problem over the u_a, built once
 ///     (a cost per node with blocks u_{a−1}, u_a, u_{a+1}; held components
 ///     by SubsetManifold; the system evaluated once per point in an
@@ -139,9 +143,14 @@ struct CoupledSolveOptions {
   /// 0.01: go on to round-off if Newton still gains (implicit).
   double stop_fraction = 1;
   /// Newton only: keep the factorised Jacobian across iterations and steps
-  /// while every iteration reduces the weighted residual by max_contraction
-  /// or more; false refreshes it every iteration (plain Newton).
+  /// while every iteration leaves at most max_contraction of the weighted
+  /// residual (√ of the merit ratio); false refreshes it every iteration
+  /// (plain Newton).
   bool reuse_jacobian = true;
+  /// Largest residual ratio of an iteration with a kept Jacobian before it is
+  /// refreshed. 3e-2: a kept Jacobian then still gains 1.5 digits per
+  /// iteration, which keeps the iteration count near that of plain Newton
+  /// plus one while saving the factorisation.
   double max_contraction = 3e-2;
 };
 

@@ -192,10 +192,9 @@ struct ElementJacobian {
 /// (3.5)–(3.8), (3.11) for one element at z = (ζ_a, ζ_b); with `jac` (T =
 /// double only) also ∂F_a/∂z, ∂F_b/∂z by the rules of the file comment.
 template <typename Map, typename T>
-[[gnu::flatten]] void element_kernel(const ElementFrame& f, const Vector6T<T>& za,
-                                     const Vector6T<T>& zb, const NodeMaps<T>& ma,
-                                     const NodeMaps<T>& mb, ElementTerms<T>* out, bool want_B,
-                                     ElementJacobian* jac = nullptr) {
+void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T<T>& zb,
+                    const NodeMaps<T>& ma, const NodeMaps<T>& mb, ElementTerms<T>* out,
+                    bool want_B, ElementJacobian* jac = nullptr) {
   using std::abs;  // ceres::abs, ceres::sqrt for Jets by ADL
   using std::sqrt;
   constexpr bool kHand = std::is_same_v<T, double>;
@@ -441,6 +440,19 @@ template <typename Map, typename T>
   out->rho = rho;
   out->gradient = grad;
   out->energy_new = energy_new;
+}
+
+/// The double kernel with every callee inlined into it (what the scheme
+/// runs: fewer calls and better scheduling of the fixed-size products). The
+/// Jet instantiations of the tests go without: flattened, they take many
+/// minutes to compile.
+template <typename Map>
+[[gnu::flatten]] inline void element_kernel_inlined(const ElementFrame& f, const Vector6& za,
+                                                    const Vector6& zb, const NodeMaps<double>& ma,
+                                                    const NodeMaps<double>& mb,
+                                                    ElementTerms<double>* out, bool want_B,
+                                                    ElementJacobian* jac) {
+  element_kernel<Map, double>(f, za, zb, ma, mb, out, want_B, jac);
 }
 
 /// The same with the node maps computed here.

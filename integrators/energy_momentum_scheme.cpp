@@ -82,7 +82,7 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   StepStatus do_step(double h) override;
   void refresh_loads() override {
     const Discretisation& d = discretisation();
-    for (int a = 0; a < d.nodes(); ++a) load_now_[a] = d.spatial_load(a, time());
+    d.spatial_loads(time(), load_now_);
   }
   bool supports_subdivision() const override { return true; }
   void save_state() override;
@@ -176,6 +176,7 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   std::vector<ElementFrame> frames_;
   double frame_h_ = 0;                 ///< h that frames_' viscosity is for
   std::vector<Vector6> load_now_, load_mean_;
+  std::vector<Vector6> load_next_;  ///< scratch: the loads at the end of the step being solved
   Vector6 k_scale_ = Vector6::Ones();  ///< 𝕁^{−½}
   Terms check_;
   mutable bool jacobian_available_ = false;  ///< check_ holds Jacobian blocks (of some point)
@@ -270,7 +271,8 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   }
   load_now_.assign(n, Vector6::Zero());
   load_mean_.assign(n, Vector6::Zero());
-  for (int a = 0; a < n; ++a) load_now_[a] = d.spatial_load(a, 0.0);
+  load_next_.assign(n, Vector6::Zero());
+  d.spatial_loads(0.0, load_now_);
   for (Terms* t : {&check_}) {
     t->maps.resize(n);
     t->pin_left.assign(n, Matrix6::Identity());
@@ -312,14 +314,13 @@ void EnergyMomentumScheme<Map>::set_frame_step(double h) {
 
 template <typename Map>
 void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) const {
-  const Discretisation& d = discretisation();
   const double dt = h_;
   const ElementFrame& f = frames_[e];
   ElementTerms<double> out;
   ElementJacobian jac;
   const detail::em::NodeMaps<double>& ma = t->maps[e];
   const detail::em::NodeMaps<double>& mb = t->maps[e + 1];
-  detail::em::element_kernel<Map, double>(f, zeta_[e], zeta_[e + 1], ma, mb, &out, false,
+  detail::em::element_kernel_inlined<Map>(f, zeta_[e], zeta_[e + 1], ma, mb, &out, false,
                                           jacobians ? &jac : nullptr);
   const Se3& ta = ma.tau;
   const Se3& tb = mb.tau;
@@ -616,6 +617,7 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
   status.solve_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   status.max_iterations = status.iterations = rep.iterations;
+  status.jacobian_evaluations = rep.jacobian_evaluations;
   status.max_residual = rep.relative_residual;
   status.worst_node = rep.worst_node;
   if (!rep.converged) {
@@ -683,8 +685,7 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
   h_prev2_ = h_prev_;
   h_prev_ = h;
   history_ = std::min<long>(history_ + 1, 2);
-  if (d.has_loads())
-    for (int a = 0; a < n; ++a) load_now_[a] = d.spatial_load(a, t + h);
+  if (d.has_loads()) std::swap(load_now_, load_next_);  // loads at t + h, from prepare_step
   return status;
 }
 
@@ -694,8 +695,10 @@ void EnergyMomentumScheme<Map>::prepare_step(double h) {
   const int n = d.nodes();
   const double t = time();
   // Loads averaged over the step.
-  if (d.has_loads())
-    for (int a = 0; a < n; ++a) load_mean_[a] = 0.5 * (load_now_[a] + d.spatial_load(a, t + h));
+  if (d.has_loads()) {
+    d.spatial_loads(t + h, load_next_);
+    for (int a = 0; a < n; ++a) load_mean_[a] = 0.5 * (load_now_[a] + load_next_[a]);
+  }
   for (int a = 0; a < n; ++a) {
     if (!motion_[a]) continue;
     drive_target_[a] = motion_[a]->pose(motion_origin_[a], t + h);

@@ -111,16 +111,14 @@
 /// The node starts at g(0) with the driver's mean velocity over the first
 /// step and lands on g(t_{j+1}) exactly (a pin on its position).
 ///
-/// Solver: one ceres::Problem, built once (a cost per node, parameter blocks
-/// ζ_{a−1}, ζ_a, ζ_{a+1}); the element terms are evaluated once per
-/// evaluation point in an EvaluationCallback, with Jacobians by automatic
-/// differentiation (ceres::Jet, 12 derivatives per element). Levenberg–
-/// Marquardt with a huge trust region (Newton steps), SPARSE_NORMAL_CHOLESKY,
-/// rows weighted by 𝕁^{−½}/(m_a^{½} · tolerance · max_a s_a) (fixed per solve:
-/// O(1) at convergence, and every Jacobian column's norm ≫ 1 so that Ceres's
-/// Jacobi scaling 1/(1 + ‖column‖) normalises all of them; without the
-/// 1/tolerance the piano string's torsion columns had norm ~1e-3, stayed
-/// unscaled, and the normal equations limited Newton to 1.1e-12),
+/// Solver (coupled_newton.hpp, IntegratorOptions::solver): the rows (3.4)
+/// and their 6×6 Jacobian blocks, derived by hand (energy_momentum_element.hpp:
+/// the discrete gradient, the discrete derivative, the blends, damping,
+/// driven ends and loads), go to the shared coupled solver — native Newton
+/// on the block-tridiagonal system, or the Ceres reference — with row
+/// weights 𝕁^{−½}/m_a^{½} (the kinetic-energy norm; one global scale for the
+/// merit: per-node scales let a node with tiny terms veto the steps that
+/// fix the others),
 /// stopping on the scaled residual
 /// <pre>
 ///   max_a ‖𝕁^{−½} r_a‖ / Σ_terms ‖𝕁^{−½} term‖ ≤ tolerance                     (3.10)
@@ -158,7 +156,12 @@
 /// at 1.3e-13 … 1.6e-13 of s_a in the rotational rows (a moment error
 /// ~2.5e-11 N·m between elements' moments of 1.5e-2 N·m) where the Jacobian
 /// term alone predicts 1.7e-14; the q term gives 1e-13 … 1e-12 there.
-/// A genuinely unconverged step (residual ≫ that floor) still fails.
+/// The C¹ blend weights of (3.6)/(3.8) and their derivatives round too; their
+/// contribution (the blend's σ' times the rounding of its argument, times
+/// the difference of the two blended forces) is added to q_e,a.
+/// A genuinely unconverged step (residual ≫ that floor) still fails. The
+/// solver adds an empirical floor test for a fresh Newton step that does not
+/// decrease the merit within 1000× the tolerance (coupled_newton.hpp).
 ///
 /// State: rotations R_a and displacements u_a = r_a − r_a(0) (positions
 /// r = r(0) + u; h from Δr = Δr(0) + Δu), so that the rounding of the update

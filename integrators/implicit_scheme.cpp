@@ -108,7 +108,8 @@ ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions
   update_strains();
   potential_ = d.stored_energy(g_);
   load_.assign(n, Vector6::Zero());
-  for (int a = 0; a < n; ++a) load_[a] = d.spatial_load(a, 0.0);
+  load_next_.assign(n, Vector6::Zero());
+  d.spatial_loads(0.0, load_);
 
   // Prescribed end motion: g(t) = EndMotion::pose(g(0), t).
   initial_pose_ = g_;
@@ -419,6 +420,7 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
   status.solve_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   status.max_iterations = status.iterations = rep.iterations;
+  status.jacobian_evaluations = rep.jacobian_evaluations;
   status.max_residual = rep.relative_residual;
   status.worst_node = rep.worst_node;
   if (!rep.converged) {
@@ -490,8 +492,9 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
   // External work, trapezoidal in the load along the discrete path.
   work_prev_ = work_;
   if (d.has_loads()) {
+    d.spatial_loads(t + dt, load_next_);
     for (int a = 0; a < n; ++a) {
-      const Vector6 next = d.spatial_load(a, t + dt);
+      const Vector6& next = load_next_[a];
       const Vector6 mean = 0.5 * (load_[a] + next);
       const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
       work_ += mean.tail<3>().dot(g_next_[a].r - g_[a].r) + mean.head<3>().dot(g_[a].R * theta);
@@ -578,7 +581,7 @@ Diagnostics ImplicitScheme<Map>::diagnostics() const {
 template <typename Map>
 void ImplicitScheme<Map>::refresh_loads() {
   const Discretisation& d = discretisation();
-  for (int a = 0; a < d.nodes(); ++a) load_[a] = d.spatial_load(a, time());
+  d.spatial_loads(time(), load_);
 }
 
 template class ImplicitScheme<CayleyMap>;

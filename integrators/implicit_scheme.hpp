@@ -40,9 +40,9 @@
 ///   ∂(ℓ_e η_e^{j+1})/∂ξ_{e+1} =  Δt dτ⁻¹_{−ℓη_e^{j+1}} dτ_{−Δt ξ_{e+1}}                              (3.4)
 /// </pre>
 /// (from δH H⁻¹ and dτ⁻¹_x Ad_{τ(x)} = dτ⁻¹_{−x}). The Jacobian of (3.2) is
-/// block-tridiagonal; all nodes are solved together by Ceres
-/// (Levenberg–Marquardt with an inactive trust region, i.e. Newton;
-/// SPARSE_NORMAL_CHOLESKY), with analytic Jacobians. It stops when, at every node,
+/// block-tridiagonal; all nodes are solved together by the shared coupled
+/// solver (coupled_newton.hpp: native block-tridiagonal Newton, or the Ceres
+/// reference), with analytic Jacobians. It stops when, at every node,
 /// <pre>  ‖𝕁^{−½} R_a‖ ≤ tolerance · Σ_terms ‖𝕁^{−½} |M| |v|‖                        </pre>
 /// over the terms M v that add up to R_a in (3.2)–(3.3) (|·| elementwise; the
 /// stress terms can be far larger than their sum, and a product of large
@@ -92,22 +92,14 @@
 /// Prescribed end motion (BeamModel::start_motion/end_motion, g(t) =
 /// EndMotion::pose(g(0), t)): a driven clamp has the known unknown
 /// ξ = τ⁻¹((g^j)⁻¹ g(t_{j+1}))/Δt; a driven pin keeps ω unknown and
-/// v(ω) such that g^j τ(Δtξ) lands on the prescribed position (a Ceres
-/// manifold, driven_pin.hpp). The supports' work, Σ_j (support wrench)·½(ξ^{j−1} + ξ^j)Δt
+/// v(ω) such that g^j τ(Δtξ) lands on the prescribed position (its
+/// unknown is ω alone, v(ω) and its derivative from driven_pin.hpp). The supports' work, Σ_j (support wrench)·½(ξ^{j−1} + ξ^j)Δt
 /// with the wrench from the dropped rows of (3.2), is included in
 /// Diagnostics::external_work, so that K + V + D − W stays bounded.
 ///
-/// Cost (bench/coupled_step_bench, Cayley, 2 LM iterations a step): ≈ 140 k
-/// instructions a node-step, flat in N; 96 % inside ceres::Solve: CHOLMOD's
-/// numeric factorisation 26 % (simplicial, scalar on 6×6 blocks), its symbolic
-/// analysis (redone by Ceres 2.1 on every Solve) 6 %, Jᵀ J 13 %, memset 6 %; the
-/// residual blocks 15 % and the element terms (Prepare, an EvaluationCallback:
-/// each element once per evaluation point, not once per node) 10 %. The
-/// stopping test reuses the residuals Ceres evaluates with the Jacobian (it
-/// does so at accepted iterates only), so it costs no pass of its own.
-/// @note The constructor sets glibc's M_MMAP_THRESHOLD and M_TRIM_THRESHOLD
-///       once per process (Ceres allocates its workspace on every Solve; without
-///       this each allocation is an mmap/munmap pair).
+/// Cost: bench/coupled_step_bench (docs/benchmarks.md). A step allocates
+/// nothing with the native solver; the Ceres solver allocates its workspace
+/// in every Solve (the CLI sets glibc's mmap and trim thresholds for it).
 
 #include <array>
 #include <memory>
@@ -280,6 +272,7 @@ class ImplicitScheme final : public Integrator, private detail::CoupledSystem {
   double support_work_ = 0;
   /// Spatial load (moment, force) of each node at time().
   std::vector<Vector6> load_;
+  std::vector<Vector6> load_next_;  ///< scratch: the loads at t + Δt
   Vector6 inv_sqrt_inertia_ = Vector6::Ones();
   double potential_ = 0;
   double work_ = 0, work_prev_ = 0;

@@ -69,6 +69,31 @@ Vector6 Discretisation::spatial_load(int a, double t) const {
   return w;
 }
 
+void Discretisation::spatial_loads(double t, std::span<Vector6> out) const {
+  for (Vector6& w : out) w.setZero();
+  const int n = static_cast<int>(out.size());
+  for (const Load& l : model_.loads) {
+    const double s = l.profile(t);
+    switch (l.kind) {
+      case Load::Kind::kForce:
+        if (l.node >= 0 && l.node < n) out[l.node].tail<3>() += s * l.vector;
+        break;
+      case Load::Kind::kMoment:
+        if (l.node >= 0 && l.node < n) out[l.node].head<3>() += s * l.vector;
+        break;
+      case Load::Kind::kGravity:
+        for (int a = 0; a < n; ++a) out[a].tail<3>() += (s * node_length_[a] * inertia()[3]) * l.vector;
+        break;
+      case Load::Kind::kDistributedForce:
+        for (int a = 0; a < n; ++a) out[a].tail<3>() += (s * node_length_[a]) * l.vector;
+        break;
+      case Load::Kind::kDistributedMoment:
+        for (int a = 0; a < n; ++a) out[a].head<3>() += (s * node_length_[a]) * l.vector;
+        break;
+    }
+  }
+}
+
 Vector6 spatial_momentum(const std::vector<Se3>& g, const std::vector<Vector6>& body_momenta) {
   Vector6 J = Vector6::Zero();
   for (std::size_t a = 0; a < g.size(); ++a) J += coadjoint_inverse<double>(g[a], body_momenta[a]);

@@ -89,6 +89,7 @@ void merge(StepStatus* total, const StepStatus& s) {
   total->max_iterations = std::max(total->max_iterations, s.max_iterations);
   total->iterations += s.iterations;
   total->subdivisions += s.subdivisions;
+  total->jacobian_evaluations += s.jacobian_evaluations;
   total->solve_seconds += s.solve_seconds;
   if (!(s.max_residual <= total->max_residual)) {
     total->max_residual = s.max_residual;

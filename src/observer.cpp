@@ -70,6 +70,7 @@ RunResult run(Integrator& integrator, const RunOptions& options,
       result.max_residual = std::max(result.max_residual, s.max_residual);
       result.total_iterations += s.iterations;
       result.subdivisions += s.subdivisions;
+      result.jacobian_evaluations += s.jacobian_evaluations;
       result.solve_seconds += s.solve_seconds;
     } catch (const StepFailure& f) {
       result.failed = true;

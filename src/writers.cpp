@@ -236,6 +236,7 @@ std::string summary_with_status(const Integrator& integrator, const EnergyMonito
                       sub("solve_seconds", json_number(result.solve_seconds)) +
                       sub("solve_seconds_per_step", json_number(result.solve_seconds_per_step())) +
                       sub("subdivisions", std::to_string(result.subdivisions)) +
+                      sub("jacobian_evaluations", std::to_string(result.jacobian_evaluations)) +
                       sub("failed_steps", result.failed ? "1" : "0") +
                       sub("failed_step", result.failed_step >= 0
                                              ? std::to_string(result.failed_step)

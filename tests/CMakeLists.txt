@@ -26,3 +26,8 @@ file(GLOB LIEBEAM_TEST_CMAKE CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cma
 foreach(f ${LIEBEAM_TEST_CMAKE})
   include(${f})
 endforeach()
+
+# Tests of the threaded element loops skip themselves when the library is serial.
+if(OpenMP_CXX_FOUND)
+  target_compile_definitions(liebeam_testing INTERFACE LIEBEAM_TEST_OPENMP=1)
+endif()

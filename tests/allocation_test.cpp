@@ -8,6 +8,8 @@
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <string>
+#include <tuple>
 
 #include "liebeam/config.hpp"
 #include "liebeam/integrator.hpp"
@@ -78,6 +80,63 @@ TEST_P(NoAllocation, StepAndDiagnosticsDoNotTouchTheHeap) {
 INSTANTIATE_TEST_SUITE_P(BothMaps, NoAllocation,
                          ::testing::Values(RetractionKind::kCayley, RetractionKind::kExp),
                          [](const auto& info) { return std::string(to_string(info.param)); });
+
+// The coupled schemes on the native Newton (assembly, block LU, line search,
+// simplified Newton, subdivision's save/restore of the state): no heap in a
+// step either, with supports, loads, both kinds of damping and driven ends.
+// (A rejected attempt that is then subdivided writes its failure message:
+// that exceptional path may allocate.)
+class NoAllocationCoupled
+    : public ::testing::TestWithParam<std::tuple<Scheme, RetractionKind>> {};
+
+TEST_P(NoAllocationCoupled, NativeNewtonStepDoesNotTouchTheHeap) {
+  const auto [scheme, map] = GetParam();
+  for (bool reuse : {true, false}) {
+    SCOPED_TRACE(reuse ? "reuse_jacobian" : "fresh Jacobians");
+    auto beam = testing::random_curved_beam(9, 12);
+    beam.model.start = Support::kPinned;
+    beam.model.end = Support::kClamped;
+    beam.model.loads.push_back(
+        Load{Load::Kind::kGravity, 0, Vector3(0, 0, -1), TimeProfile::constant()});
+    beam.model.loads.push_back(Load{Load::Kind::kForce, 5, Vector3(1, 0, 0),
+                                    TimeProfile::table({0, 0.05, 0.1}, {0, 1, 0})});
+    beam.model.damping.kelvin_voigt.setConstant(1e-4);
+    beam.model.damping.mass_proportional = 0.1;
+    EndMotion pin, clamp;
+    pin.displacement = Vector3(0, 0.1, 0);
+    pin.displacement_profile = TimeProfile::table({0, 0.1, 0.2}, {0, 1, 0});
+    clamp.rotation = Vector3(0, 0, 0.2);
+    clamp.rotation_profile = TimeProfile::ramp(0, 0.2);
+    beam.model.start_motion = pin;
+    beam.model.end_motion = clamp;
+    IntegratorOptions o;
+    o.scheme = scheme;
+    o.map = map;
+    o.dt = 1e-3;
+    o.reuse_jacobian = reuse;
+    auto integrator = make_integrator(beam.model, beam.initial, o);
+    integrator->step();  // warm-up
+    const long before = g_allocations.load();
+    double sink = 0;
+    for (int k = 0; k < 100; ++k) {
+      const StepStatus& s = integrator->step();
+      EXPECT_TRUE(s.converged);
+      sink += integrator->diagnostics().total();
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0);
+    EXPECT_TRUE(std::isfinite(sink));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    CoupledSchemes, NoAllocationCoupled,
+    ::testing::Combine(::testing::Values(Scheme::kImplicit, Scheme::kEnergyMomentum),
+                       ::testing::Values(RetractionKind::kCayley, RetractionKind::kExp)),
+    [](const auto& info) {
+      return std::string(std::get<0>(info.param) == Scheme::kImplicit ? "Implicit"
+                                                                       : "EnergyMomentum") +
+             "_" + to_string(std::get<1>(info.param));
+    });
 
 // Modal synthesis: the per-sample loop (step + outputs) through the contact
 // of a strike and a raised-cosine pulse, no heap.

@@ -13,6 +13,7 @@
 /// Cayley it is second-order accurate in ℓ_e. The discretisation depends on
 /// the retraction through τ⁻¹, hence the Map template parameter.
 
+#include <span>
 #include <vector>
 
 #include "liebeam/beam_model.hpp"
@@ -69,6 +70,10 @@ class Discretisation {
   /// Spatial force and moment applied at node a at time t (point loads and
   /// gravity m_a ρA g_acc), as (moment, force).
   Vector6 spatial_load(int a, double t) const;
+  /// spatial_load(a, t) of every node a (out.size() = nodes()), in one pass
+  /// over the loads: O(nodes + loads), where the per-node call costs
+  /// O(loads) each (a string's driven loads number N).
+  void spatial_loads(double t, std::span<Vector6> out) const;
   /// The same load as a body-frame wrench at the node: (Rᵀ M, Rᵀ F), the
   /// f_a of DESIGN.md §2 already multiplied by the node length.
   Vector6 body_load(int a, const Se3& g, double t) const { return to_body(g, spatial_load(a, t)); }

@@ -33,8 +33,9 @@ bool parse_scheme(const std::string& s, Scheme* out);
 enum class NonlinearSolver {
   /// liebeam's own: for the coupled schemes Newton's method on the square
   /// block-tridiagonal system (block LU with fixed-size 6×6 blocks,
-  /// simplified Newton, line search); for the explicit scheme a direct 6×6
-  /// Newton per node.
+  /// simplified Newton, line search, no allocation); for the explicit scheme
+  /// a direct Newton per node on its three rotational rows, the three
+  /// linear ones solved in closed form (explicit_scheme.hpp (2.5)–(2.9)).
   kNewton,
   /// Ceres: ceres::Solve (Levenberg–Marquardt as Newton, sparse normal
   /// Cholesky) for the coupled schemes, ceres::TinySolver for the explicit
@@ -58,23 +59,27 @@ struct IntegratorOptions {
   /// kinetic-energy norm. Explicit scheme, per node: ‖r‖_{𝕁⁻¹} ≤ tolerance ·
   /// ‖p‖_{𝕁⁻¹}. Coupled schemes, per node, relative to the magnitudes of the
   /// terms that cancel in its equation (each scheme's header). Round-off is
-  /// near 1e-15; 1e-13 keeps energy drift invisible over 1e6 steps. The
-  /// energy–momentum scheme can stall above 1e-13 on stiff steps (README);
-  /// otherwise raise it only to study the effect of solver error.
+  /// near 1e-15; 1e-13 keeps energy drift invisible over 1e6 steps. On stiff
+  /// steps a coupled solve can stall at its rounding floor above 1e-13; such
+  /// a step is accepted by the scheme's round-off test (energy_momentum_scheme.hpp
+  /// (3.14)) or fails. Raise it to trade accuracy of the conserved
+  /// quantities for speed (each decade saves about one iteration per step).
   double tolerance = 1e-13;
-  /// Iteration cap of a step's solve (per node for the explicit scheme,
-  /// Levenberg–Marquardt iterations for the coupled ones); hitting it fails
-  /// the step.
+  /// Iteration cap of a step's solve (per node for the explicit scheme;
+  /// Newton iterations of the coupled solve, or Levenberg–Marquardt ones
+  /// with the Ceres solver); hitting it fails the attempt (and the coupled
+  /// schemes then subdivide the step, max_subdivisions).
   int max_iterations = 20;
   /// Run even when dt exceeds the stable estimate (for stability studies).
   bool allow_unstable_time_step = false;
-  /// Nonlinear solver of each step. Newton is the fast default; Ceres is the
-  /// reference (same equations, same stopping test).
+  /// Nonlinear solver of each step, every scheme. Newton is the fast
+  /// default; Ceres is the reference (same equations, same stopping test;
+  /// tests/coupled_newton_test.cpp, explicit_scheme_test.cpp).
   NonlinearSolver solver = NonlinearSolver::kNewton;
   /// Newton solver of the coupled schemes: keep the factorised Jacobian
-  /// across iterations and steps while each iteration still reduces the
-  /// residual tenfold (simplified Newton: an iteration then costs a residual
-  /// and a back-substitution); false refactors it at every iteration (plain
+  /// across iterations and steps while each iteration leaves at most 3 % of
+  /// the residual (simplified Newton: an iteration then costs a residual and
+  /// a back-substitution); false refactors it at every iteration (plain
   /// Newton, quadratic convergence). Same equations, same stopping test.
   bool reuse_jacobian = true;
   /// Coupled schemes: a step whose solve fails is retried as two steps of
@@ -103,6 +108,9 @@ struct StepStatus {
   int iterations = 0;
   /// How many times the step was halved (0: solved at Δt).
   int subdivisions = 0;
+  /// Coupled schemes: Jacobian evaluations (and factorisations) in all; with
+  /// reuse_jacobian most steps need none. 0 for the explicit scheme.
+  int jacobian_evaluations = 0;
   /// Largest final relative residual over the nodes.
   double max_residual = 0;
   /// Node with the largest residual (or the failing node); −1 for schemes

@@ -23,6 +23,7 @@ struct RunResult {
   double max_residual = 0;     ///< largest final relative residual of any node
   long total_iterations = 0;   ///< Σ over steps of StepStatus::iterations
   long subdivisions = 0;       ///< Σ over steps of StepStatus::subdivisions
+  long jacobian_evaluations = 0;  ///< Σ over steps of StepStatus::jacobian_evaluations
   double solve_seconds = 0;    ///< Σ over steps of StepStatus::solve_seconds
   /// Mean solver iterations and solver time per step (0 before any step).
   double iterations_per_step() const { return steps ? double(total_iterations) / steps : 0; }

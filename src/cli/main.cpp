@@ -18,6 +18,7 @@
 /// unstable one; `synth`: a non-finite sample). Errors are one line on stderr,
 /// starting "liebeam: error: ".
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -695,6 +696,13 @@ int run_cli(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The Ceres reference solver (integrator.solver = "ceres") allocates and
+  // frees its work arrays in every solve; without this glibc hands them back
+  // to the system (mmap, trim) each time. Process-wide, so here in the
+  // tool's main and not in the library; the native solver does not allocate
+  // in a step and is unaffected.
+  mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 128 * 1024 * 1024);
   try {
     return run_cli(argc, argv);
   } catch (const liebeam::ConfigError& e) {
