@@ -41,6 +41,12 @@ target_link_libraries(liebeam
   PRIVATE tomlplusplus::tomlplusplus SndFile::sndfile)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(liebeam PRIVATE OpenMP::OpenMP_CXX)
+  # Threads only where liebeam asks for them (the coupled schemes' element
+  # loops, IntegratorOptions::threads): with _OPENMP defined Eigen would
+  # also split every large dense product across all cores (the static
+  # solver's), and on a busy machine its spinning threads doubled the CPU
+  # time of a plucked string's set-up.
+  target_compile_definitions(liebeam PRIVATE EIGEN_DONT_PARALLELIZE)
   set(LIEBEAM_OPENMP_DEPENDENCY "find_dependency(OpenMP COMPONENTS CXX)")
 else()
   set(LIEBEAM_OPENMP_DEPENDENCY "")

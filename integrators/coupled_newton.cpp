@@ -6,6 +6,7 @@
 #include <ceres/ceres.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -529,6 +530,33 @@ CoupledSolveReport CeresSolver::solve(CoupledSystem& s, const CoupledSolveOption
 }
 
 }  // namespace
+
+StepStatus solve_time_step(CoupledSolver& solver, CoupledSystem& system,
+                           const IntegratorOptions& options, double stop_fraction,
+                           const char* scheme, double t, double dt) {
+  CoupledSolveOptions so;
+  so.tolerance = options.tolerance;
+  so.max_iterations = options.max_iterations;
+  so.reuse_jacobian = options.reuse_jacobian;
+  so.stop_fraction = stop_fraction;
+  const auto start = std::chrono::steady_clock::now();
+  const CoupledSolveReport rep = solver.solve(system, so);
+  StepStatus status;
+  status.solve_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  status.max_iterations = status.iterations = rep.iterations;
+  status.jacobian_evaluations = rep.jacobian_evaluations;
+  status.max_residual = rep.relative_residual;
+  status.worst_node = rep.worst_node;
+  if (!rep.converged) {
+    std::ostringstream os;
+    os.precision(3);
+    os << scheme << " solve: " << rep.message << " (t = " << t << " s, dt = " << dt << " s)";
+    status.converged = false;
+    status.message = os.str();
+  }
+  return status;
+}
 
 std::unique_ptr<CoupledSolver> make_coupled_solver(NonlinearSolver kind, CoupledSystem& system) {
   if (kind == NonlinearSolver::kCeres) return std::make_unique<CeresSolver>(system);

@@ -188,6 +188,16 @@ class CoupledSolver {
 /// The solver `kind` names, sized for `system` (Ceres builds its problem here).
 std::unique_ptr<CoupledSolver> make_coupled_solver(NonlinearSolver kind, CoupledSystem& system);
 
+/// One time step's solve as both coupled schemes run it: `solver` on
+/// `system` with the tolerance, iteration cap and Jacobian reuse of
+/// `options` and the given stop_fraction, timed; returns the StepStatus
+/// (iterations, Jacobian evaluations, residual, worst node, solve time; on
+/// failure converged = false and the message "<scheme> solve: <why> (t = …,
+/// dt = …)").
+StepStatus solve_time_step(CoupledSolver& solver, CoupledSystem& system,
+                           const IntegratorOptions& options, double stop_fraction,
+                           const char* scheme, double t, double dt);
+
 /// The tangent coordinates of a driven pin's unknown x = (ω, v(ω)) (see
 /// driven_pin.hpp): column transform of a Jacobian block in x to one in u,
 /// J [I 0; ∂v/∂ω 0].

@@ -6,11 +6,9 @@
 #include "integrators/energy_momentum_scheme.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
-#include <sstream>
 #include <type_traits>
 
 #include "integrators/coupled_newton.hpp"
@@ -576,7 +574,6 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
   const Discretisation& d = discretisation();
   const int n = d.nodes();
   const double t = time();
-  StepStatus status;
   if (h != h_) solver_->invalidate();  // M/h changes the Jacobian
   h_ = h;
   prepare_step(h);
@@ -607,27 +604,9 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
     zeta_[a] = zeta0_[a];
   }
   scale_pending_ = true;  // residual_scale() from the solve's first evaluation
-  detail::CoupledSolveOptions so;
-  so.tolerance = options().tolerance;
-  so.max_iterations = options().max_iterations;
-  so.reuse_jacobian = options().reuse_jacobian;
-  so.stop_fraction = 1;
-  const auto start = std::chrono::steady_clock::now();
-  const detail::CoupledSolveReport rep = solver_->solve(*this, so);
-  status.solve_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  status.max_iterations = status.iterations = rep.iterations;
-  status.jacobian_evaluations = rep.jacobian_evaluations;
-  status.max_residual = rep.relative_residual;
-  status.worst_node = rep.worst_node;
-  if (!rep.converged) {
-    std::ostringstream os;
-    os.precision(3);
-    os << "energy-momentum solve: " << rep.message << " (t = " << t << " s, dt = " << h << " s)";
-    status.converged = false;
-    status.message = os.str();
-    return status;  // state unchanged
-  }
+  StepStatus status =
+      detail::solve_time_step(*solver_, *this, options(), 1, "energy-momentum", t, h);
+  if (!status.converged) return status;  // state unchanged
   // Commit (3.1)–(3.2) from the terms at the solution (check_: the solver
   // leaves the system evaluated at its final iterate).
   for (int a = 0; a < n; ++a) {

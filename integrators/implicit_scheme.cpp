@@ -5,10 +5,8 @@
 #include "integrators/implicit_scheme.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 #include <type_traits>
 
@@ -407,30 +405,11 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
     }
   }
   max_known_scale_ = *std::max_element(known_scale_.begin(), known_scale_.end());
-  StepStatus status;
-  detail::CoupledSolveOptions so;
-  so.tolerance = options().tolerance;
-  so.max_iterations = options().max_iterations;
-  so.reuse_jacobian = options().reuse_jacobian;
   // Go on below the tolerance while Newton still gains: the momentum map
   // then drifts by round-off only (header, stopping test).
-  so.stop_fraction = 0.01;
-  const auto start = std::chrono::steady_clock::now();
-  const detail::CoupledSolveReport rep = solver_->solve(*this, so);
-  status.solve_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  status.max_iterations = status.iterations = rep.iterations;
-  status.jacobian_evaluations = rep.jacobian_evaluations;
-  status.max_residual = rep.relative_residual;
-  status.worst_node = rep.worst_node;
-  if (!rep.converged) {
-    std::ostringstream os;
-    os.precision(3);
-    os << "implicit solve: " << rep.message << " (t = " << t << " s, dt = " << dt << " s)";
-    status.converged = false;
-    status.message = os.str();
-    return status;  // state unchanged
-  }
+  StepStatus status =
+      detail::solve_time_step(*solver_, *this, options(), 0.01, "implicit", t, dt);
+  if (!status.converged) return status;  // state unchanged
 
   // Commit: g^{j+1} = g^j τ(Δt ξ^j); kinetic part of p^{j+1} (3.3), formed as
   // Ad_{τ(x)}ᵀ dτ⁻¹_xᵀ(m𝕁ξ) = dτ⁻¹_{−x}ᵀ(m𝕁ξ) (identity (1); the momentum map
