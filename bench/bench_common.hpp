@@ -8,6 +8,7 @@
 ///   BM_Baseline_Cayley  one evaluation of cay(ξ) ∈ SE(3)
 
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 
 #include <Eigen/LU>
 #include <cmath>
@@ -21,6 +22,15 @@
 #include "liebeam/retraction.hpp"
 
 namespace liebeam::bench {
+
+/// As the CLI's main: keep glibc from returning the Ceres solver's per-solve
+/// work arrays to the system, so that Ceres-path figures are not inflated
+/// by mmap/trim (the native solvers do not allocate in a step).
+inline const bool kMallocTuned = [] {
+  mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 128 * 1024 * 1024);
+  return true;
+}();
 
 /// A free steel arc (quarter circle, radius 1 m, 5 mm round section).
 inline BeamModel free_arc(int elements) {

@@ -242,14 +242,15 @@ def print_audio_table(audio: dict[str, dict[int, dict]], base_ns, ratio_name: st
            "CPU us/sample", "RTF (CPU)"]
     if base_ns is not None:
         hdr.append(f"step {ratio_name}")
+    hdr.append("x native")
     if md:
         print("| " + " | ".join(hdr) + " |")
         print("|---|" + "|".join("---:" for _ in hdr[1:]) + "|")
     else:
         print(f"{'scheme':<16} {'N':>5} {'dt [us]':>8} {'steps/smp':>9} {'wall us':>10} {'RTF':>9}"
               f" {'CPU us':>10} {'RTF(CPU)':>9}"
-              + (f" {'step ' + ratio_name:>12}" if base_ns is not None else ""))
-    for scheme in ("energy_momentum", "implicit"):
+              + (f" {'step ' + ratio_name:>12}" if base_ns is not None else "") + f" {'x native':>9}")
+    for scheme in ("energy_momentum", "energy_momentum_ceres", "implicit"):
         for n in sorted(audio.get(scheme, {})):
             r = audio[scheme][n]
             ns = r["real_time"] * TO_NS[r.get("time_unit", "ns")]
@@ -261,17 +262,20 @@ def print_audio_table(audio: dict[str, dict[int, dict]], base_ns, ratio_name: st
                      f"{sample_ns / cpu:.3g}"]
             if base_ns is not None:
                 cells.append(f"{cpu / sps / base_ns:.0f}")
+            native = audio.get("energy_momentum", {}).get(n) if scheme.endswith("_ceres") else None
+            cells.append(f"{cpu / cpu_ns(native):.1f}" if native else "-")
             if md:
                 print("| " + " | ".join(cells) + " |")
             else:
                 print(f"{cells[0]:<16} {cells[1]:>5} {cells[2]:>8} {cells[3]:>9} {cells[4]:>10} "
                       f"{cells[5]:>9} {cells[6]:>10} {cells[7]:>9}"
-                      + (f" {cells[8]:>12}" if base_ns is not None else ""))
+                      + (f" {cells[8]:>12}" if base_ns is not None else "") + f" {cells[-1]:>9}")
     note = ("real-time factor = seconds of sound per second of wall time (> 1: faster than real "
             "time; RTF (CPU) the same per CPU second, less sensitive to a loaded machine); the "
             "implicit scheme runs at 16 steps per sample, below its stability limit "
             "2 sqrt(rho J2 / T) = 1.56 us on this string; step " + ratio_name + " = CPU time per "
-            "step over the baseline's")
+            "step over the baseline's; x native = CPU time of the Ceres solver over the native "
+            "Newton at the same N, same run")
     print(("\n" + note) if md else note)
 
 
@@ -312,7 +316,10 @@ def print_step_table(title: str, table: dict[int, dict[str, dict]], base_ns, rat
     title += ", CPU time per node-step"
     print(f"**{title}**\n" if md else title)
     ratio_hdr = ratio_name if base_ns is not None else ""
-    has_iters = any("newton_max_iters" in r for row in table.values() for r in row.values())
+    has_iters = any("newton_max_iters" in r or "newton_iters" in r
+                    for row in table.values() for r in row.values())
+    # The reference solver's columns (cayley_ceres, cayley_tinysolver) against the native cayley.
+    ref_maps = [mp for mp in maps if mp.startswith("cayley_")]
     if md:
         hdr = ["N", "nodes"]
         for mp in maps:
@@ -323,6 +330,8 @@ def print_step_table(title: str, table: dict[int, dict[str, dict]], base_ns, rat
                 hdr.append(f"{mp} Newton")
         if "cayley" in maps and "exp" in maps:
             hdr.append("exp/cayley")
+        for mp in ref_maps:
+            hdr.append(f"{mp[len('cayley_'):]}/native")
         print("| " + " | ".join(hdr) + " |")
         print("|" + "|".join("---:" for _ in hdr) + "|")
     else:
@@ -332,6 +341,8 @@ def print_step_table(title: str, table: dict[int, dict[str, dict]], base_ns, rat
             cols += f" {'newton':>6}" if has_iters else ""
         if "cayley" in maps and "exp" in maps:
             cols += " | exp/cay"
+        for mp in ref_maps:
+            cols += f" | {mp[len('cayley_'):] + '/nat':>10}"
         print(cols)
         print("-" * len(cols))
 
@@ -354,7 +365,7 @@ def print_step_table(title: str, table: dict[int, dict[str, dict]], base_ns, rat
                 cells.append(f"{v / base_ns:.1f}")
                 text += f" {v / base_ns:6.1f}"
             if has_iters:
-                it = r.get("newton_max_iters")
+                it = r.get("newton_max_iters", r.get("newton_iters"))
                 cells.append(f"{it:.2f}" if it is not None else "-")
                 text += f" {it:6.2f}" if it is not None else f" {'-':>6}"
         if "cayley" in maps and "exp" in maps:
@@ -365,11 +376,21 @@ def print_step_table(title: str, table: dict[int, dict[str, dict]], base_ns, rat
             else:
                 cells.append("-")
                 text += f" | {'-':>7}"
+        for mp in ref_maps:
+            if mp in row and "cayley" in row:
+                q = ns_per_node_step(row[mp]) / ns_per_node_step(row["cayley"])
+                cells.append(f"{q:.1f}")
+                text += f" | {q:10.1f}"
+            else:
+                cells.append("-")
+                text += f" | {'-':>10}"
         print(("| " + " | ".join(cells) + " |") if md else text)
 
     if has_iters:
         note = ("newton = mean over steps of the solver iterations (explicit: the largest "
-                "per-node Newton count; coupled schemes: Levenberg-Marquardt iterations)")
+                "per-node Newton count; coupled schemes: iterations of the step's solve, "
+                "Newton or, for *_ceres, Levenberg-Marquardt); <solver>/native = CPU time of "
+                "the reference solver over the native one, same map, same run")
         print(("\n" + note) if md else note)
 
 

@@ -1,9 +1,11 @@
 /// @file string_audio_bench.cpp
-/// Real-time factor (seconds of sound per second of wall time) of the
+/// Real-time factor (seconds of sound per second of CPU time) of the
 /// nonlinear piano C4 string (the built-in piano-c4 example: strike, T60
-/// losses, one velocity pickup) at 44.1 kHz, N = 50, 100, 200 elements, on the
-/// energy–momentum scheme (oversampling 1: Δt = 1/44100 s) and the implicit
-/// scheme. The implicit scheme is unstable on this stiff string above
+/// losses, one velocity pickup, its tolerance) at 44.1 kHz, N = 25 (the
+/// example), 32, 50, 100, 200 elements, on the energy–momentum scheme
+/// (oversampling 1: Δt = 1/44100 s) with the native Newton and with the Ceres
+/// reference solver (the baseline of the native one, same binary, same run),
+/// and on the implicit scheme. The implicit scheme is unstable on this stiff string above
 /// Δt ≈ 2√(ρJ₂/T) = 1.56 µs (implicit_scheme.hpp), so it runs at oversampling
 /// 16 (Δt = 1.417 µs), where it is stable: its factor includes the 16 steps
 /// per sample.
@@ -29,12 +31,14 @@ namespace {
 
 using liebeam::Scheme;
 
-void BM_StringAudio(benchmark::State& state, Scheme scheme, int oversampling) {
+void BM_StringAudio(benchmark::State& state, Scheme scheme, int oversampling,
+                    liebeam::NonlinearSolver solver) {
   const int N = static_cast<int>(state.range(0));
   const liebeam::SimulationConfig cfg = liebeam::parse_config(
       liebeam::example_config("piano-c4"), "<piano-c4>",
       {"string.elements=" + std::to_string(N), "audio.oversampling=" + std::to_string(oversampling),
-       std::string("integrator.scheme=") + liebeam::to_string(scheme)});
+       std::string("integrator.scheme=") + liebeam::to_string(scheme),
+       std::string("integrator.solver=") + liebeam::to_string(solver)});
   const liebeam::NonlinearString string = liebeam::make_nonlinear_string(cfg);
   std::unique_ptr<liebeam::Integrator> integrator =
       liebeam::make_integrator(string.model, string.initial, cfg.integrator);
@@ -70,12 +74,17 @@ void BM_StringAudio(benchmark::State& state, Scheme scheme, int oversampling) {
   state.counters["dt"] = cfg.integrator.dt;
 }
 
-BENCHMARK_CAPTURE(BM_StringAudio, energy_momentum, Scheme::kEnergyMomentum, 1)
-    ->ArgName("N")->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMicrosecond)->UseRealTime()
+using liebeam::NonlinearSolver;
+
+BENCHMARK_CAPTURE(BM_StringAudio, energy_momentum, Scheme::kEnergyMomentum, 1,
+                  NonlinearSolver::kNewton)
+    ->ArgName("N")->Arg(25)->Arg(32)->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMicrosecond)
     ->MinTime(1.0);
-BENCHMARK_CAPTURE(BM_StringAudio, implicit, Scheme::kImplicit, 16)
-    ->ArgName("N")->Arg(50)->Arg(100)->Arg(200)->Unit(benchmark::kMicrosecond)->UseRealTime()
-    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_StringAudio, energy_momentum_ceres, Scheme::kEnergyMomentum, 1,
+                  NonlinearSolver::kCeres)
+    ->ArgName("N")->Arg(25)->Arg(50)->Arg(100)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_StringAudio, implicit, Scheme::kImplicit, 16, NonlinearSolver::kNewton)
+    ->ArgName("N")->Arg(25)->Arg(50)->Arg(100)->Unit(benchmark::kMicrosecond)->MinTime(1.0);
 
 }  // namespace
 

@@ -1864,7 +1864,7 @@ format = "float"              # "float" | "pcm24"; peak normalised to -1 dBFS
 [integrator]
 scheme = "energy-momentum"    # stable at audio rates (the implicit scheme is not, README)
 map = "cayley"
-tolerance = 1e-9              # 1e-13 holds for 0.3 s, then the solve stalls (2.2e-12 at 0.50 s; README, solver tolerance)
+tolerance = 1e-9              # steps end at their rounding floor (up to 2.2e-11) anyway; README, solver tolerance
 
 [output]
 dir = "out"
@@ -1912,7 +1912,7 @@ format = "pcm24"              # normalised to -1 dBFS (the scale is in the json)
 
 [integrator]
 scheme = "energy-momentum"
-tolerance = 1e-9              # the solve stalls at 1e-11 … 3e-10 here (README, solver tolerance)
+tolerance = 1e-9              # the rounding floor of these steps reaches 5e-10 (README, solver tolerance)
 )toml";
 
 constexpr const char* kPitchGlide = R"toml(# liebeam example: pitch-glide (`liebeam simulate`: the nonlinear string)
@@ -1956,7 +1956,7 @@ file = "glide.wav"
 
 [integrator]
 scheme = "energy-momentum"
-tolerance = 1e-9              # the solve stalls at 1e-11 … 3e-10 here (README, solver tolerance)
+tolerance = 1e-9              # the rounding floor of these steps reaches 5e-10 (README, solver tolerance)
 )toml";
 
 constexpr Example kExamples[] = {
