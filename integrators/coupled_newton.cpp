@@ -75,11 +75,12 @@ constexpr double kStallGain = 0.1;  ///< an iteration that gains less than 10× 
 /// (floors seen: ≤ 10× the tolerance at 1e-13 on the piano string).
 constexpr double kFloorReach = 1e3;
 
-/// ½ Σ ‖w ⊙ r‖² / σ_a², σ_a the nodes' scales fixed for the solve.
-double merit(const CoupledSystem& s, std::span<const Vector6> r, std::span<const double> inv_scale) {
+/// ½ Σ ‖w_a ⊙ r_a‖², in the rows' own weights (as Ceres's cost): dividing
+/// each node by its own scale would let nodes with tiny terms (a beam at rest
+/// away from its loads) veto the steps that fix the others.
+double merit(const CoupledSystem& s, std::span<const Vector6> r) {
   double m = 0;
-  for (int a = 0; a < s.nodes(); ++a)
-    m += (inv_scale[a] * s.row_weight(a).cwiseProduct(r[a])).squaredNorm();
+  for (int a = 0; a < s.nodes(); ++a) m += s.row_weight(a).cwiseProduct(r[a]).squaredNorm();
   return 0.5 * m;
 }
 
@@ -131,7 +132,6 @@ class NewtonSolver final : public CoupledSolver {
     r_.assign(n, Vector6::Zero());
     r_trial_.assign(n, Vector6::Zero());
     scale_.assign(n, Vector6::Ones());
-    inv_scale_.assign(n, 1.0);
   }
 
   void invalidate() override { factored_ = false; }
@@ -161,7 +161,6 @@ class NewtonSolver final : public CoupledSolver {
   bool at_point_ = false;  ///< … evaluated at the current u_
   std::vector<Vector6> u_, trial_, delta_, r_, r_trial_;
   std::vector<Vector6> scale_;  ///< D of the factored system
-  std::vector<double> inv_scale_;  ///< 1/σ_a of the merit, this solve
   std::string why_;
 };
 
@@ -190,11 +189,7 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
     rep.message = "Newton: " + why_;
     return rep;
   }
-  // The merit in the rows' own weights (as Ceres's cost): dividing each node
-  // by its own scale lets nodes with tiny terms (a beam at rest away from
-  // its loads) veto the steps that fix the others.
-  for (int a = 0; a < n; ++a) inv_scale_[a] = 1.0;
-  double m = merit(s, r_, inv_scale_);
+  double m = merit(s, r_);
   double rel = rep.relative_residual;
   // δ = −J⁻¹ r through the scaled factorisation.
   auto direction = [&] {
@@ -223,7 +218,7 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
       for (int a = 0; a < n; ++a) trial_[a] = u_[a] + alpha * delta_[a];
       s.set_point(trial_);
       const bool ok = s.evaluate(r_trial_, nullptr);
-      m_trial = ok ? merit(s, r_trial_, inv_scale_) : std::numeric_limits<double>::infinity();
+      m_trial = ok ? merit(s, r_trial_) : std::numeric_limits<double>::infinity();
       // Armijo with f'(0) = −2m (exact Newton direction); a full step that
       // does not increase the merit is taken as it is (at round-off the
       // merit fluctuates).
@@ -264,7 +259,7 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
           s.set_point(trial_);
           if (s.evaluate(r_trial_, nullptr)) {
             for (int a = 0; a < n; ++a) r_trial_[a] -= r_[a];
-            floor = merit(s, r_trial_, inv_scale_) >= m / 16;  // ‖Δr‖ ≥ ¼‖r‖
+            floor = merit(s, r_trial_) >= m / 16;  // ‖Δr‖ ≥ ¼‖r‖
           }
           back_to_point();
         }

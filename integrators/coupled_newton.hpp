@@ -123,9 +123,6 @@ class CoupledSystem {
   /// The scheme's relative residual at the last evaluate() and its worst node
   /// (∞ for non-finite).
   virtual std::pair<double, int> relative_residual() const = 0;
-  /// The denominator of node a's relative residual at the last evaluate()
-  /// (‖w_a ⊙ r_a‖ / node_scale(a) is its relative residual).
-  virtual double node_scale(int a) const = 0;
   /// The scheme's round-off acceptance at the current iterate (it must have
   /// been evaluated there). The magnitudes |∂r/∂u| it needs may come from
   /// the last Jacobian evaluated at a nearby point.

@@ -96,11 +96,6 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   const Vector6& row_weight(int a) const override { return row_weight_[a]; }
   double residual_scale() const override { return residual_scale_; }
   std::pair<double, int> relative_residual() const override { return scaled_residual(check_); }
-  double node_scale(int a) const override {
-    double max_mag = 0;
-    for (double m : check_.magnitude) max_mag = std::max(max_mag, m);
-    return std::max(check_.magnitude[a], 0.1 * max_mag);
-  }
   bool within_noise() override { return noise_test(); }
 
   /// Loads averaged over [t, t + h] and the driven ends' targets at t + h.

@@ -518,16 +518,40 @@ class ReducedNode<ExpMap> {
   Vector6 xi_, momentum_;
 };
 
+/// Newton with 3×3 direct solves from *x, *r and *e the residual and its
+/// scaled square norm there; `evaluate(x, &r)` returns that norm at x,
+/// `correction(x, r)` the Newton step J(x)⁻¹r. Stops when e < (tol/100)², or
+/// within the tolerance (e < tol²) once an iteration gained less than tenfold
+/// (its rounding floor), or after max_iterations or a non-finite e. Going on
+/// below the tolerance matters: a residual left at the tolerance has a
+/// direction that repeats from step to step, and the momentum map integrates
+/// it (5e-10 relative over 6000 flying-spaghetti steps against 1e-14 at
+/// round-off). Returns the iterations taken.
+template <typename Evaluate, typename Correction>
+int newton3(Vector3* x, Vector3* r, double* e, double tolerance, int max_iterations,
+            Evaluate&& evaluate, Correction&& correction) {
+  const double bound = tolerance * tolerance, strict = 1e-4 * bound;
+  int k = 0;
+  while (!(*e < strict) && k < max_iterations && std::isfinite(*e)) {
+    *x -= correction(*x, *r);
+    ++k;
+    const double e_new = evaluate(*x, r);
+    const bool stalled = !(e_new < 1e-2 * *e);  // the norm gained less than 10×
+    *e = e_new;
+    if (stalled && *e < bound) break;  // at its rounding floor, within the tolerance
+  }
+  return k;
+}
+
 /// Newton (2.6) on a reduced node: starts from the predictor w_pred of (2.9)
 /// if its residual is below e_prev, the one at ξ^{j−1} (w_prev), else from
-/// w_prev; stops when ‖𝕁^{−½}(F − p)‖² < tol²·scale2 (scale2 = ‖𝕁^{−½}p‖² > 0),
-/// or after max_iterations steps or a non-finite residual. *residual is the
-/// relative residual, as TinySolver's.
+/// w_prev; then newton3 on e = ‖𝕁^{−½}(F − p)‖²/scale2 (scale2 = ‖𝕁^{−½}p‖² > 0).
+/// *residual is the relative residual, as TinySolver's.
 template <typename Node>
 bool reduced_newton(Node& node, const Vector3& w_pred, const Vector3& w_prev, double e_prev,
                     double tolerance, double scale2, int max_iterations, int* iterations,
                     double* residual) {
-  const double inv_scale2 = 1 / scale2, bound = tolerance * tolerance;
+  const double inv_scale2 = 1 / scale2;
   Vector3 r;
   Vector3 w = w_pred;
   double e = node.evaluate(w, &r);
@@ -536,47 +560,32 @@ bool reduced_newton(Node& node, const Vector3& w_pred, const Vector3& w_prev, do
     e = node.evaluate(w, &r);
   }
   e *= inv_scale2;
-  // Below the tolerance Newton goes on while it still gains tenfold, down to
-  // 1/100 of it: a residual left at the tolerance has a direction that
-  // repeats from step to step, and the momentum map integrates it (5e-10
-  // relative over 6000 flying-spaghetti steps against 1e-14 at round-off).
-  const double strict = 1e-4 * bound;
-  int k = 0;
-  while (!(e < strict) && k < max_iterations && std::isfinite(e)) {
-    w -= solve3(node.jacobian(), r);
-    ++k;
-    const double e_new = node.evaluate(w, &r) * inv_scale2;
-    const bool stalled = !(e_new < 1e-2 * e);  // the norm gained less than 10×
-    e = e_new;
-    if (stalled && e < bound) break;  // at its rounding floor, within the tolerance
-  }
-  *iterations = k;
+  *iterations = newton3(
+      &w, &r, &e, tolerance, max_iterations,
+      [&](const Vector3& x, Vector3* rx) { return node.evaluate(x, rx) * inv_scale2; },
+      [&](const Vector3&, const Vector3& rx) { return solve3(node.jacobian(), rx); });
   *residual = std::sqrt(e);
   return *residual <= tolerance;  // false for NaN (a non-finite ξ gives a non-finite residual)
 }
 
 /// Newton with a 3×3 direct solve on a TinySolver functor of three scaled
-/// residuals and parameters (the driven pin): same stopping test.
+/// residuals and parameters (the driven pin): same stopping rule.
 template <typename Function>
 bool functor_newton(const Function& f, Vector3* x, double tolerance, int max_iterations,
                     int* iterations, double* residual) {
+  auto evaluate = [&](const Vector3& p, Vector3* rp) {
+    f(p.data(), rp->data(), nullptr);
+    return rp->squaredNorm();
+  };
   Vector3 r;
-  Matrix3 J;
-  f(x->data(), r.data(), nullptr);
-  double e = r.squaredNorm();
-  const double bound = tolerance * tolerance, strict = 1e-4 * bound;  // as reduced_newton
-  int k = 0;
-  while (!(e < strict) && k < max_iterations && std::isfinite(e)) {
-    f(x->data(), r.data(), J.data());
-    *x -= solve3(J, r);
-    ++k;
-    f(x->data(), r.data(), nullptr);
-    const double e_new = r.squaredNorm();
-    const bool stalled = !(e_new < 1e-2 * e);
-    e = e_new;
-    if (stalled && e < bound) break;
-  }
-  *iterations = k;
+  double e = evaluate(*x, &r);
+  *iterations = newton3(x, &r, &e, tolerance, max_iterations, evaluate,
+                        [&](const Vector3& p, const Vector3&) {
+                          Vector3 rp;
+                          Matrix3 J;
+                          f(p.data(), rp.data(), J.data());
+                          return solve3(J, rp);
+                        });
   *residual = std::sqrt(e);
   return x->allFinite() && *residual <= tolerance;
 }

@@ -82,7 +82,6 @@ ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions
   known_.assign(n, Vector6::Zero());
   known_scale_.assign(n, 0.0);
   node_rel_.assign(n, 0.0);  // clamped nodes have no rows: 0
-  node_scale_.assign(n, 0.0);
   weight_.resize(n);
   free_.resize(n);
   for (int a = 0; a < n; ++a) {
@@ -306,7 +305,6 @@ bool ImplicitScheme<Map>::evaluate(std::span<Vector6> r, detail::BlockTridiagona
                          a > 0 ? &element_terms_[a - 1] : nullptr,
                          a < N ? &element_terms_[a] : nullptr);
     node_rel_[a] = node_relative(r[a], scale);
-    node_scale_[a] = scale;
     finite = finite && r[a].allFinite();
     if (J) {
       tangent_blocks(a, &jac);

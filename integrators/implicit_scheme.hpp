@@ -212,9 +212,6 @@ class ImplicitScheme final : public Integrator, private detail::CoupledSystem {
   const Vector6& row_weight(int a) const override { return weight_[a]; }
   double residual_scale() const override { return max_known_scale_; }
   std::pair<double, int> relative_residual() const override;
-  double node_scale(int a) const override {
-    return std::max(node_scale_[a], 1e-10 * max_known_scale_);
-  }
   bool within_noise() override { return noise_test(); }
 
   /// ‖𝕁^{−½}R_a‖ / max(scale_a, 1e-10 max_known_scale_) (∞ for 0/0 ≠ 0 and NaN).
@@ -245,7 +242,7 @@ class ImplicitScheme final : public Integrator, private detail::CoupledSystem {
   /// max_a known_scale_[a] (the floor of the relative residual), this step.
   double max_known_scale_ = 0;
   /// Relative residual of each node at the last evaluate() and its scale.
-  std::vector<double> node_rel_, node_scale_;
+  std::vector<double> node_rel_;
   /// Every element's terms at the current iterate: each element enters two
   /// nodes' rows, computed once.
   std::vector<ElementTerms> element_terms_;

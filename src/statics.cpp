@@ -628,7 +628,7 @@ StaticResult drive(const Discretisation& d, const StaticOptions& o, std::vector<
   StaticResult out;
   const int N = d.elements();
   std::vector<Vector6> full(N + 1), load(N + 1);
-  for (int a = 0; a <= N; ++a) full[a] = d.spatial_load(a, kInf);  // profiles at t = +∞
+  d.spatial_loads(kInf, full);  // profiles at t = +∞
   out.poses = poses;
   if (const std::string why = unbalanced_free_beam(d, full); !why.empty()) {
     out.message = why;
@@ -722,7 +722,8 @@ std::vector<Vector6> static_residuals(const BeamModel& model, RetractionKind map
   c.disc = &d;
   c.base = g;
   c.load.resize(N + 1);
-  for (int a = 0; a <= N; ++a) c.load[a] = load_factor * d.spatial_load(a, kInf);
+  d.spatial_loads(kInf, c.load);
+  for (Vector6& w : c.load) w *= load_factor;
   std::vector<Vector6> out(N + 1);
   with_retraction(map, [&](auto m) {
     using Map = decltype(m);
