@@ -39,16 +39,16 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace liebeam {
 namespace {
 
-class NoAllocation : public ::testing::TestWithParam<RetractionKind> {};
-
-TEST_P(NoAllocation, StepAndDiagnosticsDoNotTouchTheHeap) {
+/// A random curved beam with a pinned and a clamped end, gravity and a
+/// tabulated point force, damping of both kinds, a driven pin and a driven
+/// clamp: every branch a step can take.
+testing::RandomBeam held_loaded_damped_driven_beam() {
   auto beam = testing::random_curved_beam(9, 12);
   beam.model.start = Support::kPinned;
   beam.model.end = Support::kClamped;
   beam.model.loads.push_back(Load{Load::Kind::kGravity, 0, Vector3(0, 0, -1), TimeProfile::constant()});
   beam.model.loads.push_back(
       Load{Load::Kind::kForce, 5, Vector3(1, 0, 0), TimeProfile::table({0, 0.05, 0.1}, {0, 1, 0})});
-  // Damping of both kinds, a driven pin and a driven clamp.
   beam.model.damping.kelvin_voigt.setConstant(1e-4);
   beam.model.damping.mass_proportional = 0.1;
   EndMotion pin, clamp;
@@ -58,6 +58,13 @@ TEST_P(NoAllocation, StepAndDiagnosticsDoNotTouchTheHeap) {
   clamp.rotation_profile = TimeProfile::ramp(0, 0.2);
   beam.model.start_motion = pin;
   beam.model.end_motion = clamp;
+  return beam;
+}
+
+class NoAllocation : public ::testing::TestWithParam<RetractionKind> {};
+
+TEST_P(NoAllocation, StepAndDiagnosticsDoNotTouchTheHeap) {
+  auto beam = held_loaded_damped_driven_beam();
   IntegratorOptions o;
   o.map = GetParam();
   o.dt = 1e-3;
@@ -93,22 +100,7 @@ TEST_P(NoAllocationCoupled, NativeNewtonStepDoesNotTouchTheHeap) {
   const auto [scheme, map] = GetParam();
   for (bool reuse : {true, false}) {
     SCOPED_TRACE(reuse ? "reuse_jacobian" : "fresh Jacobians");
-    auto beam = testing::random_curved_beam(9, 12);
-    beam.model.start = Support::kPinned;
-    beam.model.end = Support::kClamped;
-    beam.model.loads.push_back(
-        Load{Load::Kind::kGravity, 0, Vector3(0, 0, -1), TimeProfile::constant()});
-    beam.model.loads.push_back(Load{Load::Kind::kForce, 5, Vector3(1, 0, 0),
-                                    TimeProfile::table({0, 0.05, 0.1}, {0, 1, 0})});
-    beam.model.damping.kelvin_voigt.setConstant(1e-4);
-    beam.model.damping.mass_proportional = 0.1;
-    EndMotion pin, clamp;
-    pin.displacement = Vector3(0, 0.1, 0);
-    pin.displacement_profile = TimeProfile::table({0, 0.1, 0.2}, {0, 1, 0});
-    clamp.rotation = Vector3(0, 0, 0.2);
-    clamp.rotation_profile = TimeProfile::ramp(0, 0.2);
-    beam.model.start_motion = pin;
-    beam.model.end_motion = clamp;
+    auto beam = held_loaded_damped_driven_beam();
     IntegratorOptions o;
     o.scheme = scheme;
     o.map = map;

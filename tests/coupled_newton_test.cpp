@@ -130,7 +130,7 @@ INSTANTIATE_TEST_SUITE_P(CoupledSchemes, NativeAndCeres,
 struct StruckRun {
   std::vector<Se3> poses;
   std::vector<Vector3> equilibrium;
-  double max_balance_error = 0;  ///< max |ΔE_scheme| / max(K + V)
+  double max_balance_error = 0;  ///< EnergyMonitor::max_rel_error: max |ΔE| / max(K + V)
   double max_displacement = 0;
 };
 
@@ -141,24 +141,15 @@ StruckRun struck(NonlinearSolver solver, const std::string& tolerance, int steps
   const NonlinearString s = make_nonlinear_string(cfg);
   auto integrator = make_integrator(s.model, s.initial, cfg.integrator);
   StringDriver driver(*integrator, s);
-  struct Log final : Observer {
-    double E0 = 0, max_error = 0, max_energy = 0;
-    void begin(const Integrator& in, long) override { E0 = in.diagnostics().total(); }
-    void observe(const Integrator& in) override {
-      const Diagnostics d = in.diagnostics();
-      max_error = std::max(max_error, std::abs(d.total() - E0));
-      max_energy = std::max(max_energy, d.kinetic + d.potential);
-    }
-    void end(const Integrator&, const RunResult&) override {}
-  } log;
+  EnergyMonitor energy;
   RunOptions ro;
   ro.duration = steps * cfg.integrator.dt;
-  const RunResult res = run(*integrator, ro, {&driver, &log});
+  const RunResult res = run(*integrator, ro, {&driver, &energy});
   EXPECT_FALSE(res.failed) << res.failure;
   StruckRun out;
   out.poses = integrator->poses();
   out.equilibrium = s.equilibrium;
-  out.max_balance_error = log.max_error / log.max_energy;
+  out.max_balance_error = energy.max_rel_error();
   for (int a = 0; a < s.elements() + 1; ++a)
     out.max_displacement = std::max(out.max_displacement, (out.poses[a].r - s.equilibrium[a]).norm());
   return out;
@@ -242,7 +233,7 @@ BeamModel soft_cantilever() {
 
 struct CantileverRun {
   Vector3 tip = Vector3::Zero();
-  double energy_error = 0;  ///< max |E + D − W − E0| / max(K + V) (scheme total)
+  double energy_error = 0;  ///< EnergyMonitor::max_rel_error: max |ΔE| / max(K + V)
   long subdivisions = 0;
   bool failed = false;
   std::string failure;
@@ -254,24 +245,15 @@ CantileverRun cantilever(Scheme scheme, double dt) {
   o.scheme = scheme;
   o.dt = dt;
   auto integrator = make_integrator(m, {}, o);
-  struct Log final : Observer {
-    double E0 = 0, max_error = 0, scale = 0;
-    void begin(const Integrator& in, long) override { E0 = in.diagnostics().total(); }
-    void observe(const Integrator& in) override {
-      const Diagnostics d = in.diagnostics();
-      max_error = std::max(max_error, std::abs(d.total() - E0));
-      scale = std::max({scale, d.kinetic + d.potential, std::abs(d.external_work)});
-    }
-    void end(const Integrator&, const RunResult&) override {}
-  } log;
+  EnergyMonitor energy;
   RunOptions ro;
   ro.duration = 2.0;
-  const RunResult res = run(*integrator, ro, {&log});
+  const RunResult res = run(*integrator, ro, {&energy});
   CantileverRun out;
   out.failed = res.failed;
   out.failure = res.failure;
   out.tip = integrator->poses().back().r;
-  out.energy_error = log.max_error / log.scale;
+  out.energy_error = energy.max_rel_error();
   out.subdivisions = res.subdivisions;
   return out;
 }
@@ -306,7 +288,8 @@ TEST(LargeSteps, SoftCantileverUnderGravityAtManyTimesTheExplicitStep) {
                 << big.subdivisions << "\n";
       // The estimate is of the leading term, and these steps are past the
       // asymptotic range (the errors at 5×, 10× and 50× are 1.1, 1.8 and
-      // 2.3 cm: phase errors of a large swing); allow it a factor 3, plus the
+      // 2.3–5.9 cm: phase errors of a large swing, at 50× also depending on
+      // round-off-level acceptances); allow it a factor 3, plus the
       // fine run's own error (≈ 3e-4 m: second order at Δt/4 of the explicit step).
       EXPECT_LE(error, 3 * time_error + 1e-3);
       if (scheme == Scheme::kEnergyMomentum) {
