@@ -207,21 +207,21 @@ def main() -> int:
 
 
 def print_wire_table(wire: dict[str, dict], md: bool) -> None:
-    title = "steel wire, 0.1 s simulated: time to solution (wall) and accuracy"
+    title = "steel wire, 0.1 s simulated: time to solution (CPU) and accuracy"
     print(f"**{title}**\n" if md else title)
     ref = wire.get("explicit")
-    ref_ms = ref["real_time"] * TO_NS[ref.get("time_unit", "ns")] / 1e6 if ref else None
-    hdr = ["scheme", "dt [s]", "steps", "wall [ms]", "x explicit", "rel. error"]
+    ref_ms = cpu_ns(ref) / 1e6 if ref else None
+    hdr = ["scheme", "dt [s]", "steps", "CPU [ms]", "x explicit", "rel. error"]
     if md:
         print("| " + " | ".join(hdr) + " |")
         print("|---|" + "|".join("---:" for _ in hdr[1:]) + "|")
     else:
-        print(f"{'scheme':<16} {'dt [s]':>10} {'steps':>9} {'wall [ms]':>10} {'x explicit':>10} {'rel.err':>9}")
+        print(f"{'scheme':<16} {'dt [s]':>10} {'steps':>9} {'CPU [ms]':>10} {'x explicit':>10} {'rel.err':>9}")
     for name in ("explicit", "implicit", "energy_momentum"):
         r = wire.get(name)
         if r is None:
             continue
-        ms = r["real_time"] * TO_NS[r.get("time_unit", "ns")] / 1e6
+        ms = cpu_ns(r) / 1e6
         ratio = f"{ms / ref_ms:.3f}" if ref_ms else "-"
         cells = [name, f"{r.get('dt', 0):.3g}", f"{int(r.get('steps', 0))}", f"{ms:.0f}", ratio,
                  f"{r.get('rel_error', float('nan')):.2e}"]
