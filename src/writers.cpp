@@ -3,6 +3,8 @@
 
 #include "liebeam/writers.hpp"
 
+#include "liebeam/json.hpp"
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -137,153 +139,106 @@ void TrajectoryCsvWriter::rows(const Integrator& integrator) {
 
 // ------------------------------------------------------------------ summary.json
 
-std::string json_quote(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      case '\b': out += "\\b"; break;
-      case '\f': out += "\\f"; break;
-      default:
-        if (u < 0x20 || u == 0x7f) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", u);
-          out += buf;
-        } else {
-          out += c;  // UTF-8 passes through
-        }
-    }
-  }
-  return out + "\"";
-}
-
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
-  return buf;
-}
-
 namespace {
 
-std::string json_vec3(const Vector3& v) {
-  std::string out = "[";  // appends: avoids GCC 12's -Wrestrict false positive on "[" + s
-  for (int i = 0; i < 3; ++i) {
-    if (i) out += ", ";
-    out += json_number(v[i]);
-  }
-  out += ']';
-  return out;
-}
-
-std::string summary_with_status(const Integrator& integrator, const EnergyMonitor& monitor,
-                                const RunResult& result, double duration,
-                                const std::string& status) {
+/// The standard members of summary.json (an open block object in w).
+void summary_members(JsonWriter& w, const Integrator& integrator, const EnergyMonitor& monitor,
+                     const RunResult& result, double duration, const std::string& status) {
   const IntegratorOptions& o = integrator.options();
-  std::string j;
-  j.reserve(1024 + 80 * integrator.poses().size());
-  const auto field = [&j](const char* name, const std::string& value, bool last = false) {
-    j += "  \"";
-    j += name;
-    j += "\": ";
-    j += value;
-    j += last ? "\n" : ",\n";
-  };
-  const auto sub = [](const char* name, const std::string& value, bool last = false) {
-    return std::string("    \"") + name + "\": " + value + (last ? "\n" : ",\n");
-  };
-  j += "{\n";
-  field("status", json_quote(status));
-  field("failure", result.failed ? json_quote(result.failure) : "null");
-  field("scheme", json_quote(to_string(o.scheme)));
-  field("map", json_quote(to_string(o.map)));
-  field("elements", std::to_string(integrator.discretisation().elements()));
-  field("nodes", std::to_string(integrator.discretisation().nodes()));
-  field("dt", json_number(o.dt));
-  field("duration", json_number(duration));
-  field("time", json_number(integrator.time()));
-  field("steps", std::to_string(result.steps));
-  field("planned_steps", std::to_string(result.planned_steps));
-  field("wall_seconds", json_number(result.wall_seconds));
-  field("energy", "{\n" + sub("initial", json_number(monitor.initial_energy())) +
-                      sub("final", json_number(monitor.final_energy())) +
-                      sub("reference", json_number(monitor.reference_energy())) +
-                      sub("max_rel_error", json_number(monitor.max_rel_error())) +
-                      sub("mean_rel_error_first_tenth",
-                          json_number(monitor.mean_rel_error_first_tenth())) +
-                      sub("mean_rel_error_last_tenth",
-                          json_number(monitor.mean_rel_error_last_tenth())) +
-                      sub("final_dissipated", json_number(monitor.last().dissipated)) +
-                      sub("final_external_work", json_number(monitor.last().external_work), true) +
-                      "  }");
+  w.member("status", status);
+  w.key("failure");
+  if (result.failed) w.value(result.failure); else w.null();
+  w.member("scheme", to_string(o.scheme));
+  w.member("map", to_string(o.map));
+  w.member("elements", integrator.discretisation().elements());
+  w.member("nodes", integrator.discretisation().nodes());
+  w.member("dt", o.dt);
+  w.member("duration", duration);
+  w.member("time", integrator.time());
+  w.member("steps", result.steps);
+  w.member("planned_steps", result.planned_steps);
+  w.member("wall_seconds", result.wall_seconds);
+  w.key("energy").begin_object();
+  w.member("initial", monitor.initial_energy());
+  w.member("final", monitor.final_energy());
+  w.member("reference", monitor.reference_energy());
+  w.member("max_rel_error", monitor.max_rel_error());
+  w.member("mean_rel_error_first_tenth", monitor.mean_rel_error_first_tenth());
+  w.member("mean_rel_error_last_tenth", monitor.mean_rel_error_last_tenth());
+  w.member("final_dissipated", monitor.last().dissipated);
+  w.member("final_external_work", monitor.last().external_work);
+  w.end_object();
   const Vector6& j0 = monitor.initial_momentum();
-  field("momentum",
-        "{\n" + sub("linear_initial", json_vec3(j0.tail<3>())) +
-            sub("angular_initial", json_vec3(j0.head<3>())) +
-            sub("linear_max_abs_change", json_number(monitor.linear_max_abs_change())) +
-            sub("angular_max_abs_change", json_number(monitor.angular_max_abs_change()), true) +
-            "  }");
-  field("solver", "{\n" + sub("name", std::string("\"") + to_string(o.solver) + "\"") +
-                      sub("tolerance", json_number(o.tolerance)) +
-                      sub("max_residual", json_number(result.max_residual)) +
-                      sub("max_iterations", std::to_string(result.max_iterations)) +
-                      sub("mean_iterations_per_step", json_number(result.iterations_per_step())) +
-                      sub("solve_seconds", json_number(result.solve_seconds)) +
-                      sub("solve_seconds_per_step", json_number(result.solve_seconds_per_step())) +
-                      sub("subdivisions", std::to_string(result.subdivisions)) +
-                      sub("jacobian_evaluations", std::to_string(result.jacobian_evaluations)) +
-                      sub("failed_steps", result.failed ? "1" : "0") +
-                      sub("failed_step", result.failed_step >= 0
-                                             ? std::to_string(result.failed_step)
-                                             : std::string("null"),
-                          true) +
-                      "  }");
-  std::string nodes = "[";
-  const std::vector<Se3>& g = integrator.poses();
-  for (size_t a = 0; a < g.size(); ++a) {
-    nodes += a ? ",\n    " : "\n    ";
-    nodes += json_vec3(g[a].r);
-  }
-  nodes += g.empty() ? "]" : "\n  ]";
-  field("nodes_final", nodes, true);
-  j += "}\n";
-  return j;
+  w.key("momentum").begin_object();
+  w.member("linear_initial", Vector3(j0.tail<3>()));
+  w.member("angular_initial", Vector3(j0.head<3>()));
+  w.member("linear_max_abs_change", monitor.linear_max_abs_change());
+  w.member("angular_max_abs_change", monitor.angular_max_abs_change());
+  w.end_object();
+  w.key("solver").begin_object();
+  w.member("name", to_string(o.solver));
+  w.member("tolerance", o.tolerance);
+  w.member("max_residual", result.max_residual);
+  w.member("max_iterations", result.max_iterations);
+  w.member("mean_iterations_per_step", result.iterations_per_step());
+  w.member("solve_seconds", result.solve_seconds);
+  w.member("solve_seconds_per_step", result.solve_seconds_per_step());
+  w.member("subdivisions", result.subdivisions);
+  w.member("jacobian_evaluations", result.jacobian_evaluations);
+  w.member("failed_steps", result.failed ? 1 : 0);
+  w.key("failed_step");
+  if (result.failed_step >= 0) w.value(result.failed_step); else w.null();
+  w.end_object();
+  w.key("nodes_final").begin_array(JsonWriter::Layout::kBlock);
+  for (const Se3& g : integrator.poses()) w.value(g.r);
+  w.end_array();
 }
 
 }  // namespace
 
 std::string summary_json(const Integrator& integrator, const EnergyMonitor& monitor,
                          const RunResult& result, double duration) {
-  return summary_with_status(integrator, monitor, result, duration,
-                             result.failed ? "failed" : "ok");
+  JsonWriter w;
+  w.begin_object();
+  summary_members(w, integrator, monitor, result, duration, result.failed ? "failed" : "ok");
+  w.end_object();
+  return w.str();
 }
 
 SummaryJsonWriter::SummaryJsonWriter(std::string path, const EnergyMonitor& monitor,
                                      double duration)
     : path_(std::move(path)), monitor_(monitor), duration_(duration) {}
 
-void SummaryJsonWriter::add_section(std::string key,
-                                    std::function<std::string(const RunResult&)> json_of) {
-  sections_.emplace_back(std::move(key), std::move(json_of));
+void SummaryJsonWriter::add_section(std::string key, Section write_value) {
+  sections_.emplace_back(std::move(key), std::move(write_value));
 }
 
 void SummaryJsonWriter::begin(const Integrator& integrator, long planned_steps) {
   RunResult provisional;
   provisional.planned_steps = planned_steps;
-  write(summary_with_status(integrator, monitor_, provisional, duration_, "running"));
+  JsonWriter w;
+  w.begin_object();
+  summary_members(w, integrator, monitor_, provisional, duration_, "running");
+  w.end_object();
+  write(w.str());
 }
 
 void SummaryJsonWriter::end(const Integrator& integrator, const RunResult& result) {
-  json_ = summary_json(integrator, monitor_, result, duration_);
-  // summary_json ends "\n}\n": the sections go before the closing brace.
-  for (const auto& [key, json_of] : sections_) {
-    json_.resize(json_.size() - 3);
-    json_ += ",\n  " + json_quote(key) + ": " + json_of(result) + "\n}\n";
+  std::string section;
+  try {
+    JsonWriter w;
+    w.begin_object();
+    summary_members(w, integrator, monitor_, result, duration_, result.failed ? "failed" : "ok");
+    for (const auto& [key, write_value] : sections_) {
+      section = key;
+      w.key(key);
+      write_value(w, result);
+    }
+    w.end_object();
+    json_ = w.str();  // throws std::logic_error if a section wrote no value or left one open
+  } catch (const std::exception& e) {
+    error_ = path_ + ": section \"" + section + "\": " + e.what();
+    return;  // the provisional file of begin() stays
   }
   write(json_);
 }
@@ -305,6 +260,23 @@ void SummaryJsonWriter::write(const std::string& text) {
   std::error_code ec;
   std::filesystem::rename(tmp, path_, ec);
   if (ec) error_ = "cannot rename " + tmp + " to " + path_ + ": " + ec.message();
+}
+
+void write_text_file(const std::string& path, const std::string& text) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  const int err = errno;
+  if (std::fclose(f) != 0 || !ok)
+    throw std::runtime_error("cannot write " + path + ": " + std::strerror(ok ? errno : err));
+}
+
+void ensure_output_dir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw std::runtime_error("cannot create output directory '" + dir + "'" +
+                             (ec ? ": " + ec.message() : std::string(": not a directory")));
 }
 
 }  // namespace liebeam

@@ -122,4 +122,31 @@ run 2 "$L" synth "$D/c4.toml" --set 'excitation={type="force-file", position=0.3
 stderr_is_error "missing\.csv"
 [ ! -e "$D/bad/synth.json" ] || fail "synth.json written for bad input"
 ]=])
+
+  # A file name with a quote and a backslash: the WAV is written under that
+  # name and synth.json / summary.json stay valid JSON that give it back
+  # (read with CMake's own JSON parser).
+  file(WRITE ${_cli_dir}/cli_check_file_name.cmake [=[
+# cmake -DFILE=x.json -DNAME=name.txt [-DJSON_PATH=audio] -P cli_check_file_name.cmake
+file(READ "${FILE}" json)
+file(READ "${NAME}" expected)
+string(JSON got ERROR_VARIABLE err GET "${json}" ${JSON_PATH} file)
+if(err)
+  message(FATAL_ERROR "${FILE}: not valid JSON or no file: ${err}")
+endif()
+if(NOT got STREQUAL expected)
+  message(FATAL_ERROR "${FILE}: file is [${got}], expected [${expected}]")
+endif()
+]=])
+  liebeam_cli_test(json_escapes_file_name [=[
+CF="${CHECK%/*}/cli_check_file_name.cmake"
+printf '%s' 'we"ird\name.wav' > "$D/name.txt"
+run 0 "$L" synth --quiet --out "$D/synth" --set audio.duration=0.01 --set string.elements=20 \
+  --set "audio.file='we\"ird\\name.wav'"
+[ -s "$D/synth/we\"ird\\name.wav" ] || fail "WAV not written under its name: $(ls "$D/synth")"
+"$CMAKE" -DFILE="$D/synth/synth.json" -DNAME="$D/name.txt" -P "$CF" || fail "synth.json"
+run 0 "$L" simulate --quiet --out "$D/sim" --set audio.duration=0.001 \
+  --set "audio.file='we\"ird\\name.wav'"
+"$CMAKE" -DFILE="$D/sim/summary.json" -DNAME="$D/name.txt" -DJSON_PATH=audio -P "$CF" || fail "summary.json"
+]=])
 endif()

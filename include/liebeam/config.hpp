@@ -13,6 +13,7 @@
 #include "liebeam/audio.hpp"
 #include "liebeam/beam_model.hpp"
 #include "liebeam/integrator.hpp"
+#include "liebeam/modes.hpp"  // StringSetup
 #include "liebeam/statics.hpp"
 
 namespace liebeam {
@@ -21,16 +22,6 @@ namespace liebeam {
 struct OutputOptions {
   std::string dir = "out";  ///< output folder (created if missing)
   long every = 1;           ///< write a CSV row every `every` steps (≥ 1)
-};
-
-/// What a [string] config said (paper eq. 19), beyond the model it builds:
-/// the reference is the unstretched straight beam of length L0 along E₁, the
-/// initial poses the prestressed equilibrium r = (1+α) X E₁, R = I.
-struct StringSetup {
-  double length = 0;            ///< L [m], physical (stretched) length between the pins
-  double reference_length = 0;  ///< L0 = L / (1+α) [m]
-  double stretch = 0;           ///< α = T / EA
-  double tension = 0;           ///< T = α EA [N]
 };
 
 /// A whole simulation, as read from a config file.

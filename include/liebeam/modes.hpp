@@ -98,6 +98,17 @@ struct ModesResult {
 ModesResult compute_modes(const BeamModel& model, RetractionKind map, const std::vector<Se3>& g,
                           int count);
 
+/// The prestressed string of paper eq. 19, beyond the model it builds
+/// (a [string] config): the reference is the unstretched straight beam of
+/// length L0 along E₁, the initial poses the prestressed equilibrium
+/// r = (1+α) X E₁, R = I.
+struct StringSetup {
+  double length = 0;            ///< L [m], physical (stretched) length between the pins
+  double reference_length = 0;  ///< L0 = L / (1+α) [m]
+  double stretch = 0;           ///< α = T / EA
+  double tension = 0;           ///< T = α EA [N]
+};
+
 /// Closed forms of the pinned–pinned prestressed string linearised about eq. 19
 /// [REFERENCES.md "Strings"], k = nπ/L0, K_s = (1+α)κGA − αEA (the plane's
 /// κGA and EI, ρA and ρI of the unstretched section):

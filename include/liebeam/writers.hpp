@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "liebeam/json.hpp"
 #include "liebeam/observer.hpp"
 
 namespace liebeam {
@@ -106,8 +107,8 @@ class TrajectoryCsvWriter final : public Observer {
   long every_;
 };
 
-/// summary.json of a run (hand-written JSON; numbers with 17 significant
-/// digits, NaN and ±inf as null):
+/// summary.json of a run (JsonWriter: numbers with 17 significant digits,
+/// NaN and ±inf as null):
 /// <pre>
 /// { "status": "ok" | "failed", "failure": null | "message",
 ///   "scheme", "map", "elements", "nodes", "dt", "duration", "time",
@@ -140,10 +141,15 @@ class SummaryJsonWriter final : public Observer {
   void observe(const Integrator&) override {}
   void end(const Integrator& integrator, const RunResult& result) override;
 
-  /// Adds a top-level member "key": json_of(result) to the summary written
-  /// by end() (after the standard ones; json_of returns a JSON value). For
-  /// what only the caller knows, e.g. the "audio" object of `liebeam simulate`.
-  void add_section(std::string key, std::function<std::string(const RunResult&)> json_of);
+  /// Writes `key`'s value: exactly one JSON value (an object, usually) into
+  /// the writer, from the run's result.
+  using Section = std::function<void(JsonWriter& writer, const RunResult& result)>;
+  /// Adds a top-level member "key" to the summary written by end(), after
+  /// the standard ones. For what only the caller knows, e.g. the "audio"
+  /// object of `liebeam simulate` (write_audio_report, reports.hpp). A
+  /// section that throws, or writes no value or more than one, is reported
+  /// by error() and the file keeps its provisional content.
+  void add_section(std::string key, Section write_value);
 
   /// The JSON written by end() (empty before).
   const std::string& json() const { return json_; }
@@ -156,14 +162,18 @@ class SummaryJsonWriter final : public Observer {
   std::string path_;
   const EnergyMonitor& monitor_;
   double duration_;
-  std::vector<std::pair<std::string, std::function<std::string(const RunResult&)>>> sections_;
+  std::vector<std::pair<std::string, Section>> sections_;
   std::string json_;
   std::string error_;
 };
 
-/// JSON string literal of s (quotes, backslash and control characters escaped).
-std::string json_quote(const std::string& s);
-/// A JSON number with 17 significant digits, or null for NaN / ±inf.
-std::string json_number(double x);
+/// Writes `text` to `path` (replacing it); throws std::runtime_error
+/// "cannot write <path>: <reason>".
+void write_text_file(const std::string& path, const std::string& text);
+
+/// Creates the output folder `dir` (and its parents) if missing; throws
+/// std::runtime_error "cannot create output directory '<dir>': <reason>"
+/// when that fails or `dir` names something that is not a folder.
+void ensure_output_dir(const std::string& dir);
 
 }  // namespace liebeam

@@ -30,7 +30,7 @@
 #include <fstream>
 #include <memory>
 #include <numbers>
-#include <sstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -43,7 +43,7 @@
 #include "liebeam/integrator.hpp"
 #include "liebeam/modes.hpp"
 #include "liebeam/observer.hpp"
-#include "liebeam/static_writer.hpp"
+#include "liebeam/reports.hpp"
 #include "liebeam/statics.hpp"
 #include "liebeam/synthesis.hpp"
 #include "liebeam/version.hpp"
@@ -172,12 +172,11 @@ int simulate(const SimulateArgs& args) {
 
   // Output folder and files.
   const fs::path dir(cfg.output.dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    return error("cannot create output directory '" + cfg.output.dir + "'" +
-                     (ec ? ": " + ec.message() : std::string()),
-                 kExitBadInput);
+  try {
+    liebeam::ensure_output_dir(cfg.output.dir);
+  } catch (const std::runtime_error& e) {
+    return error(e.what(), kExitBadInput);
+  }
   std::unique_ptr<liebeam::EnergyCsvWriter> energy;
   std::unique_ptr<liebeam::TrajectoryCsvWriter> trajectory;
   try {
@@ -205,52 +204,15 @@ int simulate(const SimulateArgs& args) {
     recorder = std::make_unique<liebeam::AudioRecorder>(*string, *cfg.audio);
     observers.insert(observers.begin(), driver.get());
     observers.push_back(recorder.get());
-    summary.add_section("audio", [&](const liebeam::RunResult& r) {
-      const liebeam::AudioOptions& a = *cfg.audio;
-      const double peak = liebeam::peak_of(recorder->channels());
+    summary.add_section("audio", [&](liebeam::JsonWriter& w, const liebeam::RunResult& r) {
+      std::optional<double> scale;
       try {
-        wav_scale = liebeam::wav_scale(recorder->channels(), a);
+        wav_scale = liebeam::wav_scale(recorder->channels(), *cfg.audio);
+        scale = wav_scale;
       } catch (const std::exception& e) {
         wav_problem = e.what();
       }
-      const long samples = recorder->channels().empty() ? 0 : long(recorder->channels()[0].size());
-      const double seconds = double(samples) / a.sample_rate;
-      std::string j = "{\n";
-      const auto field = [&j](const char* k, const std::string& v, bool last = false) {
-        j += std::string("    \"") + k + "\": " + v + (last ? "\n" : ",\n");
-      };
-      field("file", liebeam::json_quote(a.file));
-      field("sample_rate", std::to_string(a.sample_rate));
-      field("oversampling", std::to_string(a.oversampling));
-      field("samples", std::to_string(samples));
-      field("planned_samples", std::to_string(a.samples()));
-      field("channels", std::to_string(recorder->channel_count()));
-      field("quantity", liebeam::json_quote(liebeam::to_string(a.quantity)));
-      field("format", liebeam::json_quote(liebeam::to_string(a.format)));
-      std::string pickups = "[";
-      for (std::size_t i = 0; i < a.pickups.size(); ++i)
-        pickups += (i ? ", " : "") + liebeam::json_number(a.pickups[i]);
-      field("pickups", pickups + "]");
-      field("peak", liebeam::json_number(peak));
-      field("scale", wav_problem.empty() ? liebeam::json_number(wav_scale) : "null");
-      field("real_time_factor", liebeam::json_number(r.wall_seconds > 0 ? seconds / r.wall_seconds : 0));
-      field("excitation", liebeam::json_quote(liebeam::to_string(string->excitation.type)));
-      field("excitation_node", std::to_string(string->excitation_node));
-      field("losses", "{\"b1\": " + liebeam::json_number(string->b1) +
-                          ", \"b2\": " + liebeam::json_number(string->b2) + "}");
-      if (string->excitation.type == liebeam::Excitation::Type::kStrike)
-        field("hammer", "{\"contact_duration\": " + liebeam::json_number(driver->contact_duration()) +
-                            ", \"max_force\": " + liebeam::json_number(driver->max_force()) +
-                            ", \"impulse\": " + liebeam::json_number(driver->impulse()) +
-                            ", \"velocity_final\": " + liebeam::json_number(driver->hammer_velocity()) +
-                            "}");
-      if (string->force_load < 0)
-        field("pluck", "{\"amplitude\": " + liebeam::json_number(string->pluck_amplitude) +
-                           ", \"static_force\": " + liebeam::json_number(string->pluck_force) + "}");
-      j.pop_back();
-      j.pop_back();  // the last ",\n"
-      j += "\n  }";
-      return j;
+      liebeam::write_audio_report(w, *string, *cfg.audio, *driver, *recorder, scale, r.wall_seconds);
     });
   }
   observers.push_back(&summary);
@@ -336,12 +298,11 @@ int static_equilibrium(const SimulateArgs& args) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   const fs::path dir(cfg.output.dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    return error("cannot create output directory '" + cfg.output.dir + "'" +
-                     (ec ? ": " + ec.message() : std::string()),
-                 kExitBadInput);
+  try {
+    liebeam::ensure_output_dir(cfg.output.dir);
+  } catch (const std::runtime_error& e) {
+    return error(e.what(), kExitBadInput);
+  }
   const std::string json = liebeam::static_json(cfg.model, cfg.statics, result, wall);
   try {
     liebeam::write_text_file((dir / "static.json").string(), json);
@@ -380,11 +341,6 @@ int static_equilibrium(const SimulateArgs& args) {
 /// The built-in default of `liebeam modes` with no config.
 constexpr const char* kDefaultModesExample = "steel-string";
 
-std::string json_number(double x) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
-  return buf;
-}
 
 /// liebeam modes: static equilibrium from the initial poses ([string]: eq. 19
 /// exactly), then the linearised modes (modes.hpp) with the discrete strain
@@ -418,54 +374,21 @@ int modes(const SimulateArgs& args, int count) {
   if (cfg.string)
     cf = liebeam::StringClosedForms{cfg.model.properties, cfg.string->stretch,
                                     cfg.string->reference_length};
-  // modes.json
-  std::ostringstream j;
-  auto list = [&](const char* key, auto&& value) {
-    j << "  \"" << key << "\": [";
-    for (std::size_t i = 0; i < result.modes.size(); ++i) j << (i ? ", " : "") << value(result.modes[i]);
-    j << "],\n";
-  };
-  j << "{\n  \"map\": \"" << liebeam::to_string(map) << "\",\n  \"elements\": "
-    << cfg.model.elements() << ",\n  \"dofs\": " << result.dofs
-    << ",\n  \"rigid_modes\": " << result.rigid_modes << ",\n  \"seconds\": "
-    << json_number(result.seconds) << ",\n";
-  if (cfg.string)
-    j << "  \"string\": {\"length\": " << json_number(cfg.string->length)
-      << ", \"reference_length\": " << json_number(cfg.string->reference_length)
-      << ", \"stretch\": " << json_number(cfg.string->stretch)
-      << ", \"tension\": " << json_number(cfg.string->tension) << "},\n";
-  list("frequencies_hz", [](const liebeam::Mode& m) { return json_number(m.frequency_hz); });
-  list("kinds", [](const liebeam::Mode& m) { return "\"" + std::string(to_string(m.kind)) + "\""; });
-  list("planes", [](const liebeam::Mode& m) {
-    return m.plane == 0 ? std::string("null") : "\"e" + std::to_string(m.plane) + "\"";
-  });
-  list("n", [](const liebeam::Mode& m) { return std::to_string(m.n); });
-  if (cf)
-    list("closed_form_hz", [&](const liebeam::Mode& m) {
-      return json_number(cf->frequency_hz(m.kind, m.n, m.plane == 0 ? 2 : m.plane));
-    });
-  j << "  \"energy_shares\": [";
-  for (std::size_t i = 0; i < result.modes.size(); ++i) {
-    const liebeam::Mode& m = result.modes[i];
-    j << (i ? ", " : "") << "{\"torsion\": " << json_number(m.share_torsion)
-      << ", \"axial\": " << json_number(m.share_axial) << ", \"e2\": " << json_number(m.share_plane2)
-      << ", \"e3\": " << json_number(m.share_plane3) << "}";
-  }
-  j << "]\n}\n";
+  const std::string json =
+      liebeam::modes_json(cfg.model, map, result, cfg.string ? &*cfg.string : nullptr);
   const fs::path dir(cfg.output.dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    return error("cannot create output directory '" + cfg.output.dir + "'" +
-                     (ec ? ": " + ec.message() : std::string()),
-                 kExitBadInput);
   try {
-    liebeam::write_text_file((dir / "modes.json").string(), j.str());
+    liebeam::ensure_output_dir(cfg.output.dir);
+  } catch (const std::runtime_error& e) {
+    return error(e.what(), kExitBadInput);
+  }
+  try {
+    liebeam::write_text_file((dir / "modes.json").string(), json);
   } catch (const std::runtime_error& e) {
     return error(e.what(), kExitInternal);
   }
   if (args.json) {
-    std::cout << j.str();
+    std::cout << json;
     std::cout.flush();
   }
   if (!args.quiet) {
@@ -520,12 +443,11 @@ int synth(const SimulateArgs& args) {
     return error(source + ": " + e.what(), kExitBadInput);
   }
   const fs::path dir(cfg.output.dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir))
-    return error("cannot create output directory '" + cfg.output.dir + "'" +
-                     (ec ? ": " + ec.message() : std::string()),
-                 kExitBadInput);
+  try {
+    liebeam::ensure_output_dir(cfg.output.dir);
+  } catch (const std::runtime_error& e) {
+    return error(e.what(), kExitBadInput);
+  }
 
   const liebeam::SynthesisResult r = synthesizer->run();
   for (const auto& c : r.channels)
@@ -539,48 +461,16 @@ int synth(const SimulateArgs& args) {
   }
   const double peak = liebeam::peak_of(r.channels);
   const int m = basis.size();
-  std::ostringstream j;
-  j << "{\n  \"sample_rate\": " << audio.sample_rate << ",\n  \"oversampling\": " << audio.oversampling
-    << ",\n  \"duration\": " << json_number(audio.duration) << ",\n  \"samples\": " << audio.samples()
-    << ",\n  \"channels\": " << r.channels.size() << ",\n  \"quantity\": \""
-    << liebeam::to_string(audio.quantity) << "\",\n  \"unit\": \""
-    << (audio.quantity == liebeam::AudioOptions::Quantity::kDisplacement ? "m"
-        : audio.quantity == liebeam::AudioOptions::Quantity::kVelocity   ? "m/s"
-                                                                         : "N")
-    << "\",\n  \"pickups\": [";
-  for (std::size_t i = 0; i < audio.pickups.size(); ++i) j << (i ? ", " : "") << json_number(audio.pickups[i]);
-  j << "],\n  \"file\": \"" << audio.file << "\",\n  \"format\": \"" << liebeam::to_string(audio.format)
-    << "\",\n  \"peak\": " << json_number(peak) << ",\n  \"scale\": " << json_number(scale)
-    << ",\n  \"normalize\": " << (audio.normalize ? "true" : "false")
-    << ",\n  \"excitation\": \"" << liebeam::to_string(excitation.type) << "\",\n  \"losses\": \""
-    << liebeam::to_string(cfg.losses.model) << "\",\n  \"modes\": {\"count\": " << m
-    << ", \"available\": " << basis.available << ", \"lowest_hz\": "
-    << json_number(basis.omega.front() / (2 * std::numbers::pi)) << ", \"highest_hz\": "
-    << json_number(basis.omega.back() / (2 * std::numbers::pi))
-    << ", \"max_frequency_error\": " << json_number(basis.max_frequency_error())
-    << ", \"elements\": " << cfg.model.elements()
-    << ", \"map\": \"" << liebeam::to_string(cfg.integrator.map) << "\"},\n  \"internal_steps\": "
-    << r.internal_steps << ",\n  \"setup_seconds\": " << json_number(basis.setup_seconds)
-    << ",\n  \"wall_seconds\": " << json_number(r.wall_seconds) << ",\n  \"real_time_factor\": "
-    << json_number(r.real_time_factor) << ",\n  \"contact\": ";
-  if (excitation.type == liebeam::Excitation::Type::kStrike)
-    j << "{\"ended\": " << (r.contact.ended ? "true" : "false")
-      << ", \"duration\": " << json_number(r.contact.duration)
-      << ", \"max_force\": " << json_number(r.contact.max_force)
-      << ", \"max_compression\": " << json_number(r.contact.max_compression)
-      << ", \"impulse\": " << json_number(r.contact.impulse)
-      << ", \"release_velocity\": " << json_number(r.contact.release_velocity)
-      << ", \"contacts\": " << r.contact.contacts << "}\n}\n";
-  else
-    j << "null\n}\n";
+  const std::string json = liebeam::synth_json(basis, r, excitation, cfg.losses, audio,
+                                               cfg.model.elements(), cfg.integrator.map, scale);
   try {
     liebeam::write_wav((dir / audio.file).string(), r.channels, audio.sample_rate, audio.format, scale);
-    liebeam::write_text_file((dir / "synth.json").string(), j.str());
+    liebeam::write_text_file((dir / "synth.json").string(), json);
   } catch (const std::runtime_error& e) {
     return error(e.what(), kExitInternal);
   }
   if (args.json) {
-    std::cout << j.str();
+    std::cout << json;
     std::cout.flush();
   }
   if (!args.quiet) {
