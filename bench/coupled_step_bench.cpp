@@ -1,5 +1,5 @@
 /// @file coupled_step_bench.cpp
-/// Cost per step of the coupled schemes [DESIGN.md §3] — the implicit
+/// Cost per step of the coupled schemes [docs/design.md §3] — the implicit
 /// variational and the energy–momentum schemes, whose step is one
 /// block-tridiagonal nonlinear solve over all nodes — swept over
 /// N = 16 … 1024 elements, for both retractions and both solvers (the

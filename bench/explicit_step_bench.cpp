@@ -1,5 +1,5 @@
 /// @file explicit_step_bench.cpp
-/// Cost per node-step of the explicit variational scheme [DESIGN.md §2],
+/// Cost per node-step of the explicit variational scheme [docs/design.md §2],
 /// swept over N = 16 … 1024 elements, for both retractions and both node
 /// solvers (native Newton; ceres::TinySolver as the baseline).
 ///

@@ -1,6 +1,6 @@
 #pragma once
 /// @file energy_momentum_scheme.hpp
-/// Energy–momentum scheme on SE(3) [DESIGN.md §3; in the spirit of
+/// Energy–momentum scheme on SE(3) [docs/design.md §3; in the spirit of
 /// Simo, Tarnow & Doblaré 1995 and Gonzalez 1996]: the total energy is
 /// conserved to solver tolerance and the momentum map to round-off, for any
 /// time step. Not symplectic. Twists and wrenches are (angular, linear).
@@ -37,7 +37,7 @@
 ///   B z = ρ   and   B S = 0   exactly,   hence   Σ F̄·ζ = Σ_e Φ_e(ρ) − Φ_e(0) = ΔV
 /// (energy) and Σ_a Ad*_{g_a⁻¹} F̄_a = 0 (momentum: J changes by Δt Σ Ad*_{g_a⁻¹} f̄_a).
 ///
-/// @note Departure from DESIGN.md §3, which takes D = ∂ρ/∂z at z/2 composed
+/// @note Departure from docs/design.md §3, which takes D = ∂ρ/∂z at z/2 composed
 ///       with the projector Q. Here D̃ = (∂ρ/∂z)(z/2)·diag(dτ⁻¹_{ζ_a/2},
 ///       dτ⁻¹_{ζ_b/2}), so that D̃ᵀ∇Φ is the frame-j wrench of the midpoint
 ///       force, dτ⁻¹_{ζ/2}ᵀ ∂V/∂ζ(ζ/2). It has the closed form (3.7), needs no

@@ -1,7 +1,7 @@
 #pragma once
 /// @file explicit_scheme.hpp
 /// Explicit-in-strain multisymplectic Lie-group variational integrator
-/// [Demoures et al., Numer. Math. 130 (2015); DESIGN.md §2].
+/// [Demoures et al., Numer. Math. 130 (2015); docs/design.md §2].
 ///
 /// Discrete action, with m_a = ½(ℓ_{a−1} + ℓ_a) and ℓ_e element lengths:
 /// <pre>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file implicit_scheme.hpp
-/// Implicit (average-strain) Lie-group variational integrator [DESIGN.md §3;
+/// Implicit (average-strain) Lie-group variational integrator [docs/design.md §3;
 /// Marsden & West, Acta Numerica 10 (2001), §2.3 (symmetric L_d); Demoures
 /// et al., Numer. Math. 130 (2015) for the space discretisation].
 ///
@@ -13,7 +13,7 @@
 /// (τ(−x) = τ(x)⁻¹ for both maps), so the scheme is self-adjoint and second
 /// order; the potential on the step couples all nodes' ξ^j through η^{j+1};
 /// its DEP stress, ½(λ̄^{j−½} + λ̄^{j+½}) = ℂ((η^{j−1} + 2η^j + η^{j+1})/4 − η0),
-/// is exactly DESIGN.md §3's prototype (a Newmark β = ¼ average for a linear
+/// is exactly docs/design.md §3's prototype (a Newmark β = ¼ average for a linear
 /// system, where the energy (3.5) is exactly conserved).
 ///
 /// Variations δg = g ζ (A_e = dτ⁻¹_{ℓη_e^j}ᵀ, B_e = dτ⁻¹_{−ℓη_e^j}ᵀ = Ad_{h_e}ᵀ A_e
@@ -46,7 +46,7 @@
 /// <pre>  ‖𝕁^{−½} R_a‖ ≤ tolerance · Σ_terms ‖𝕁^{−½} |M| |v|‖                        </pre>
 /// over the terms M v that add up to R_a in (3.2)–(3.3) (|·| elementwise; the
 /// stress terms can be far larger than their sum, and a product of large
-/// factors can be small, e.g. ℓη × λ for a tensioned string; DESIGN.md §3,
+/// factors can be small, e.g. ℓη × λ for a tensioned string; docs/design.md §3,
 /// "Solver tolerance"), |λ| taken as ℂ(|η̄| + |η0|), and Newton has stalled
 /// or is 100× below that. If Newton stalls above it, the step still converges
 /// when every residual is within the change one ulp of the unknowns makes

@@ -362,7 +362,7 @@ TYPED_TEST(DiscreteLagrangianTest, JacobianMatchesCentralDifferences) {
 }
 
 TYPED_TEST(DiscreteLagrangianTest, MomentaAndMomentumMapMatchDesign) {
-  // DESIGN.md §2: p_a = m_a dτ⁻¹_{−Δtξ_a}ᵀ 𝕁 ξ_a and J = Σ Ad*_{(g_a^{j+1})⁻¹} p_a.
+  // docs/design.md §2: p_a = m_a dτ⁻¹_{−Δtξ_a}ᵀ 𝕁 ξ_a and J = Σ Ad*_{(g_a^{j+1})⁻¹} p_a.
   using Map = TypeParam;
   Rng rng;
   const BeamModel model = random_model<Map>(rng, 5, false);

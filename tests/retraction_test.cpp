@@ -3,7 +3,7 @@
 /// instantiated for CayleyMap and ExpMap, plus a few map-specific closed forms.
 ///
 /// Conventions: twists ξ = (ω, v), ANGULAR PART FIRST; tangent maps are
-/// right-trivialised, δ(τ(x)) τ(x)⁻¹ = dτ_x δx (DESIGN.md §1).
+/// right-trivialised, δ(τ(x)) τ(x)⁻¹ = dτ_x δx (docs/design.md §1).
 ///
 /// Regimes (every typed test runs on all of them, see samples()):
 ///   identity; tiny perturbations |ξ|_∞ ≤ 1e-9 and ≤ 1e-8; random moderate
@@ -264,7 +264,7 @@ TYPED_TEST(RetractionTest, TauIsARigidMotion) {
 
 TYPED_TEST(RetractionTest, TauIsOddAndFixesItsTwist) {
   // τ(−ξ) = τ(ξ)⁻¹, and Ad_{τ(ξ)} ξ = ξ (τ(ξ) is a function of ξ^, so it
-  // commutes with it; DESIGN.md §3 uses this for the exact kinetic energy).
+  // commutes with it; docs/design.md §3 uses this for the exact kinetic energy).
   using Map = TypeParam;
   for (const Sample& s : samples<Map>()) {
     const Se3 g = Map::tau(s.xi);
@@ -344,7 +344,7 @@ TYPED_TEST(RetractionTest, DtauMatchesClosedForm) {
 }
 
 TYPED_TEST(RetractionTest, DtauInvTimesAdjointIsDtauInvOfMinus) {
-  // dτ⁻¹_x Ad_{τ(x)} = dτ⁻¹_{−x}   [retraction.hpp (1); DESIGN.md §1].
+  // dτ⁻¹_x Ad_{τ(x)} = dτ⁻¹_{−x}   [retraction.hpp (1); docs/design.md §1].
   using Map = TypeParam;
   for (const Sample& s : samples<Map>()) {
     const Matrix6 lhs = Map::dtau_inv(s.xi) * Map::tau(s.xi).Ad();

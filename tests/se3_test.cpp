@@ -1,6 +1,6 @@
 /// @file se3_test.cpp
 /// Group identities of SE(3) / se(3) and the SO(3) exp/log (se3.hpp).
-/// Twists are ξ = (ω, v), angular part first (DESIGN.md §1).
+/// Twists are ξ = (ω, v), angular part first (docs/design.md §1).
 ///
 /// Every test asserts an identity on random inputs from testing::Rng (seed
 /// printed at start; LIEBEAM_TEST_SEED overrides) plus curated edge cases.
@@ -206,7 +206,7 @@ TEST(Coadjoint, MatchesTransposedAdjoints) {
 }
 
 TEST(Coadjoint, InverseHasTheDocumentedForm) {
-  // Ad*_{g⁻¹}(π, p) = (R π + r × R p, R p) [DESIGN.md §2]: pure translation
+  // Ad*_{g⁻¹}(π, p) = (R π + r × R p, R p) [docs/design.md §2]: pure translation
   // r = e_x, pure force p = e_y gives the moment r × p = e_z about the origin.
   const Se3 g(Matrix3::Identity(), Vector3::UnitX());
   const Vector6 mu = twist<double>(Vector3::Zero(), Vector3::UnitY());

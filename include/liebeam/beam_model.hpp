@@ -162,7 +162,7 @@ struct BeamModel {
 
   int elements() const { return reference.elements(); }
   int nodes() const { return reference.elements() + 1; }
-  /// Lumped length of node a: ½(ℓ_{a−1} + ℓ_a) (w_a Δs in DESIGN.md §2).
+  /// Lumped length of node a: ½(ℓ_{a−1} + ℓ_a) (w_a Δs in docs/design.md §2).
   double node_length(int a) const;
   Support support(int node) const;
   /// Validates shape, properties and load node indices.

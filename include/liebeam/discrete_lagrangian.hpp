@@ -1,6 +1,6 @@
 #pragma once
 /// @file discrete_lagrangian.hpp
-/// Discrete Hamilton's principle, directly [DESIGN.md §3, "Generic discrete
+/// Discrete Hamilton's principle, directly [docs/design.md §3, "Generic discrete
 /// Hamilton's principle"; Marsden & West, Acta Numerica 10 (2001), §1.2 and
 /// §3.2 (forcing)]: a discrete Lagrangian L_d(g^j, g^{j+1}) written once,
 /// templated on the scalar; its discrete Euler–Poincaré (DEP) residual and the
@@ -10,7 +10,7 @@
 /// integrator studies plug in their own L_d.
 ///
 /// Twists, momenta and wrenches are ordered (angular, linear), ANGULAR PART
-/// FIRST (DESIGN.md §1). Variations are right-translated body variations,
+/// FIRST (docs/design.md §1). Variations are right-translated body variations,
 /// δg = g ζ, realised as g → g τ(ζ); to first order this does not depend on
 /// the retraction (dτ_0 = I).
 ///
@@ -225,7 +225,7 @@ namespace liebeam {
 //    or any average). A node's residual then touches three terms: O(1) per
 //    node, a block-tridiagonal Jacobian, and a sharper stopping test (each
 //    term's contribution is known separately, so the round-off floor of the
-//    residual is known; DESIGN.md §3, "Solver tolerance").
+//    residual is known; docs/design.md §3, "Solver tolerance").
 //
 // Both must compile for T = double, Jet6 and Jet6x6 (see the file's @note).
 
@@ -292,7 +292,7 @@ T evaluate_lagrangian(const L& ld, std::span<const Se3T<T>> g0, std::span<const 
 // 3. The explicit scheme's discrete Lagrangian
 // ============================================================================
 
-/// L_d of the explicit-in-strain scheme [DESIGN.md §2; Demoures 2015]:
+/// L_d of the explicit-in-strain scheme [docs/design.md §2; Demoures 2015]:
 /// <pre>
 ///   L_d(g^j, g^{j+1}) = Δt [ Σ_a m_a ½ ξ_aᵀ 𝕁 ξ_a − Σ_e ℓ_e ½ (η_e − η0_e)ᵀ ℂ (η_e − η0_e) ]
 ///   ξ_a = τ⁻¹((g_a^j)⁻¹ g_a^{j+1}) / Δt,   η_e = τ⁻¹((g_e^j)⁻¹ g_{e+1}^j) / ℓ_e

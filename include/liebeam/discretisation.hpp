@@ -1,6 +1,6 @@
 #pragma once
 /// @file discretisation.hpp
-/// Space discretisation of the beam on SE(3) [DESIGN.md §2; Demoures 2015]:
+/// Space discretisation of the beam on SE(3) [docs/design.md §2; Demoures 2015]:
 /// <pre>
 ///   discrete velocity  ξ_a^j = τ⁻¹((g_a^j)⁻¹ g_a^{j+1}) / Δt
 ///   discrete strain    η_e^j = τ⁻¹((g_e^j)⁻¹ g_{e+1}^j) / ℓ_e,   e = 0..N−1
@@ -75,7 +75,7 @@ class Discretisation {
   /// O(loads) each (a string's driven loads number N).
   void spatial_loads(double t, std::span<Vector6> out) const;
   /// The same load as a body-frame wrench at the node: (Rᵀ M, Rᵀ F), the
-  /// f_a of DESIGN.md §2 already multiplied by the node length.
+  /// f_a of docs/design.md §2 already multiplied by the node length.
   Vector6 body_load(int a, const Se3& g, double t) const { return to_body(g, spatial_load(a, t)); }
   /// A spatial (moment, force) applied at the node of pose g, in the body
   /// frame: (Rᵀ M, Rᵀ F).

@@ -22,9 +22,9 @@ namespace liebeam {
 
 /// Time-integration schemes.
 enum class Scheme {
-  kExplicit,        ///< explicit-in-strain variational scheme, DESIGN.md §2
-  kImplicit,        ///< implicit (midpoint-type) variational scheme, DESIGN.md §3
-  kEnergyMomentum,  ///< energy–momentum scheme (not symplectic), DESIGN.md §3
+  kExplicit,        ///< explicit-in-strain variational scheme, docs/design.md §2
+  kImplicit,        ///< implicit (midpoint-type) variational scheme, docs/design.md §3
+  kEnergyMomentum,  ///< energy–momentum scheme (not symplectic), docs/design.md §3
 };
 const char* to_string(Scheme s);
 bool parse_scheme(const std::string& s, Scheme* out);
@@ -123,7 +123,7 @@ struct StepStatus {
 };
 
 /// The scheme's discrete energy and momentum after the last step, in the
-/// scheme's own definitions (DESIGN.md §2 for the explicit one).
+/// scheme's own definitions (docs/design.md §2 for the explicit one).
 struct Diagnostics {
   double time = 0;
   double kinetic = 0;

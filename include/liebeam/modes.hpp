@@ -1,7 +1,7 @@
 #pragma once
 /// @file modes.hpp
 /// Linearised model about a static equilibrium and its modes [paper eq. 21;
-/// DESIGN.md §4].
+/// docs/design.md §4].
 ///
 /// Perturb every node on the right, g_a → g_a τ(ε_a), ε_a = (ω_a, v_a) in
 /// the node's body frame (a pinned node keeps ω_a only, a clamped node has

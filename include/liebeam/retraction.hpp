@@ -4,7 +4,7 @@
 /// their right-trivialised tangent maps.
 ///
 /// Twists are ξ = (ω, v), angular part first. The tangent map is
-/// right-trivialised [Demoures 2015, §2; DESIGN.md §1]:
+/// right-trivialised [Demoures 2015, §2; docs/design.md §1]:
 /// <pre>
 ///   δ(τ(x)) τ(x)⁻¹ = dτ_x δx,          dτ⁻¹_x := (dτ_x)⁻¹
 ///   identity used everywhere:          dτ⁻¹_x Ad_{τ(x)} = dτ⁻¹_{−x}     (1)
@@ -23,7 +23,7 @@
 
 namespace liebeam {
 
-/// The Cayley map [DESIGN.md §1, (checked)]:
+/// The Cayley map [docs/design.md §1, (checked)]:
 /// <pre>
 ///   cay(ξ) = (cay(ω), (I − ω^/2)⁻¹ v),  cay(ω) = I + 4/(4+|ω|²) (ω^ + ω^²/2)
 ///   (I − ω^/2)⁻¹ = I + (2ω^ + ω^²)/(4+|ω|²)

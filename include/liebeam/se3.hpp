@@ -2,7 +2,7 @@
 /// @file se3.hpp
 /// The special Euclidean group SE(3) and its Lie algebra se(3).
 ///
-/// Conventions (../shared/DESIGN.md §1):
+/// Conventions (docs/design.md §1):
 /// <pre>
 ///   pose   g = (R, r),   (R1, r1)(R2, r2) = (R1 R2, r1 + R1 r2)
 ///   twist  ξ = (ω, v) ∈ R⁶, ANGULAR PART FIRST

@@ -1,6 +1,6 @@
 #pragma once
 /// @file statics.hpp
-/// Static equilibrium of the discrete beam [DESIGN.md §2, the DEP with the
+/// Static equilibrium of the discrete beam [docs/design.md §2, the DEP with the
 /// inertial terms removed]. Twists and wrenches are ordered (angular, linear).
 /// At every node a the body-frame balance
 /// <pre>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file synthesis.hpp
-/// Modal synthesis of the prestressed string [issue 4 §3; DESIGN.md §4]: the
+/// Modal synthesis of the prestressed string [issue 4 §3; docs/design.md §4]: the
 /// exact-in-time solution of the linearised discrete string (modes.hpp),
 /// mode by mode, driven by an Excitation and recorded at pickups.
 ///

@@ -2,7 +2,7 @@
 // CMakeLists.txt beside it). It integrates a free, straight steel rod thrown
 // with a uniform velocity (plus a spin, so that the solves do some work) and
 // checks that the discrete linear momentum map is unchanged to 1e-12 relative
-// [DESIGN.md §2]. Exit code 0 on success, 1 on a violated check, 2 on an
+// [docs/design.md §2]. Exit code 0 on success, 1 on a violated check, 2 on an
 // exception.
 
 #include <cmath>

@@ -15,7 +15,7 @@
 ///  5. Central-difference Jacobians, on R^n and on the tangent space of SE(3).
 ///  6. ceres::Jet helpers: seed a vector, read values and derivatives.
 ///
-/// Conventions (DESIGN.md §1): twists ξ = (ω, v), ANGULAR PART FIRST. The
+/// Conventions (docs/design.md §1): twists ξ = (ω, v), ANGULAR PART FIRST. The
 /// library's tangent maps are RIGHT-TRIVIALISED, δg g⁻¹; see `Trivialisation`.
 /// Everything here is independent of the maps under test except where it is
 /// stated (log for EXPECT_SE3_NEAR uses ExpMap::tau_inv, which the retraction
