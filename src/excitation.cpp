@@ -67,28 +67,28 @@ Load driven_force(int node) {
 
 }  // namespace
 
-NonlinearString make_nonlinear_string(const SimulationConfig& cfg) {
-  if (!cfg.string) invalid("the nonlinear string needs a [string] config");
-  if (!cfg.excitation) invalid("the nonlinear string needs an [excitation]");
+NonlinearString make_nonlinear_string(const BeamModel& model, const InitialConditions& initial,
+                                      const StringSetup& string, const Excitation& excitation,
+                                      const Losses& losses, double dt) {
   NonlinearString s;
-  s.model = cfg.model;
-  s.initial = cfg.initial;
-  s.excitation = *cfg.excitation;
+  s.model = model;
+  s.initial = initial;
+  s.excitation = excitation;
   s.excitation.validate();
   const int N = s.model.elements();
-  const double alpha = cfg.string->stretch;
-  s.length = cfg.string->length;
-  s.tension = cfg.string->tension;
+  const double alpha = string.stretch;
+  s.length = string.length;
+  s.tension = string.tension;
   s.linear_density = s.model.properties.inertia[3] / (1 + alpha);  // ρA L0 = μ L
   for (const Se3& G : s.model.reference.poses) s.equilibrium.push_back((1 + alpha) * G.r);
   s.excitation_node = std::clamp(static_cast<int>(std::lround(s.excitation.position * N)), 1, N - 1);
 
   // Losses (file comment): b1 → mass-proportional, b2 → driven viscous loads.
-  if (cfg.losses.model == Losses::Model::kPhysical)
+  if (losses.model == Losses::Model::kPhysical)
     invalid("losses.model = \"physical\" is not supported by the nonlinear string (`liebeam "
             "simulate`): its per-partial 1/Q has no time-domain form in this model; use "
             "\"t60\" or \"decay\" (or `liebeam synth`)");
-  if (cfg.losses.model != Losses::Model::kNone) {
+  if (losses.model != Losses::Model::kNone) {
     if (s.model.damping.active())
       invalid("[losses] cannot be combined with [damping] (give one)");
     StringLossParameters p;
@@ -97,15 +97,15 @@ NonlinearString make_nonlinear_string(const SimulationConfig& cfg) {
     p.bending_stiffness = s.model.properties.stiffness[1];
     // Round section: J₁/A = r²/2 (the diameter only enters the physical model).
     p.diameter = 2 * std::sqrt(2 * s.model.properties.inertia[0] / s.model.properties.inertia[3]);
-    std::tie(s.b1, s.b2) = decay_coefficients(cfg.losses, p);
+    std::tie(s.b1, s.b2) = decay_coefficients(losses, p);
     s.model.damping.mass_proportional = 2 * s.b1;
     if (s.b2 > 0) {
       const double dx = s.length / N;
-      const double courant = 8 * s.b2 * cfg.integrator.dt / (dx * dx);
+      const double courant = 8 * s.b2 * dt / (dx * dx);
       if (courant > 1) {
         std::ostringstream os;
         os.precision(4);
-        os << "losses: b2 = " << s.b2 << " m^2/s is too large for dt = " << cfg.integrator.dt
+        os << "losses: b2 = " << s.b2 << " m^2/s is too large for dt = " << dt
            << " s with " << N << " elements (8 b2 dt/dx^2 = " << courant
            << " > 1; the viscous string force is explicit): raise audio.oversampling or "
               "lower string.elements";
@@ -118,7 +118,7 @@ NonlinearString make_nonlinear_string(const SimulationConfig& cfg) {
 
   const Excitation& e = s.excitation;
   if (e.type == Excitation::Type::kPluck && e.pluck == Excitation::PluckShape::kRelease) {
-    pluck_release(cfg.model, s.initial.poses, &s);
+    pluck_release(model, s.initial.poses, &s);
   } else {
     s.force_load = static_cast<int>(s.model.loads.size());
     s.model.loads.push_back(driven_force(s.excitation_node));

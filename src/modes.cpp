@@ -10,7 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "liebeam/discrete_lagrangian.hpp"  // Jet6x6
+#include "liebeam/autodiff.hpp"  // Jet6x6
 #include "liebeam/discretisation.hpp"
 
 namespace liebeam {

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "liebeam/discrete_lagrangian.hpp"  // Jet6x6
+#include "liebeam/autodiff.hpp"  // Jet6x6
 #include "liebeam/discretisation.hpp"
 #include "liebeam/modes.hpp"
 
@@ -253,14 +253,6 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
   b.validate();
   b.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return b;
-}
-
-ModalBasis modal_basis(const SimulationConfig& config) {
-  if (!config.string) invalid("synthesis: the config has no [string]");
-  if (!config.excitation) invalid("synthesis: the config has no [excitation]");
-  if (!config.audio) invalid("synthesis: the config has no [audio] options");
-  return modal_basis(config.model, *config.string, *config.excitation, config.losses,
-                     *config.audio, config.integrator.map);
 }
 
 ModalSynthesizer::ModalSynthesizer(ModalBasis basis, Excitation excitation, AudioOptions audio)

@@ -12,9 +12,11 @@
 
 #include "liebeam/audio.hpp"
 #include "liebeam/beam_model.hpp"
+#include "liebeam/excitation.hpp"
 #include "liebeam/integrator.hpp"
 #include "liebeam/modes.hpp"  // StringSetup
 #include "liebeam/statics.hpp"
+#include "liebeam/synthesis.hpp"
 
 namespace liebeam {
 
@@ -72,6 +74,15 @@ SimulationConfig parse_config(std::string_view toml_text, const std::string& sou
 SimulationConfig load_config(const std::string& path,
                              const std::vector<std::string>& overrides = {},
                              ConfigUse use = ConfigUse::kSimulate);
+
+/// What a config builds beyond the model (config → model): the nonlinear
+/// string of a [string] config with its [excitation] and [losses], run at
+/// integrator.dt (make_nonlinear_string, excitation.hpp), and the modal basis
+/// of one read for ConfigUse::kSynth (modal_basis, synthesis.hpp, with
+/// integrator.map). Throw std::invalid_argument naming what is missing, or
+/// what the builders refuse.
+NonlinearString make_nonlinear_string(const SimulationConfig& cfg);
+ModalBasis modal_basis(const SimulationConfig& cfg);
 
 /// Built-in example configs (TOML text), runnable as printed.
 std::vector<std::string> example_names();

@@ -57,8 +57,8 @@
 #include <vector>
 
 #include "liebeam/audio.hpp"
-#include "liebeam/config.hpp"
 #include "liebeam/integrator.hpp"
+#include "liebeam/modes.hpp"  // StringSetup
 #include "liebeam/observer.hpp"
 
 namespace liebeam {
@@ -88,12 +88,16 @@ struct NonlinearString {
   }
 };
 
-/// Builds it from a config with [string] and [excitation] (cfg.string,
-/// cfg.excitation set); cfg.losses as read. Throws std::invalid_argument
-/// naming the culprit (no [string]/[excitation], physical losses, [damping]
-/// together with losses, a pluck whose static solve fails, b2 too large
-/// for the time step dt).
-NonlinearString make_nonlinear_string(const SimulationConfig& cfg);
+/// Builds it from a prestressed string — `model` (pinned ends, reference
+/// along E₁), `initial` (its equilibrium, eq. 19) and `string` — with
+/// `excitation` and `losses`, to be run with time step `dt` (the b2 term's
+/// bound). config.hpp has the same from a SimulationConfig. Throws
+/// std::invalid_argument naming the culprit (physical losses, damping
+/// together with losses, a pluck whose static solve fails, b2 too large for
+/// dt).
+NonlinearString make_nonlinear_string(const BeamModel& model, const InitialConditions& initial,
+                                      const StringSetup& string, const Excitation& excitation,
+                                      const Losses& losses, double dt);
 
 /// Drives the excitation and the b2 losses: an Observer that, before every
 /// step, sets the driven loads of the integrator it was made for (see the

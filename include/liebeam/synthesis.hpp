@@ -1,6 +1,6 @@
 #pragma once
 /// @file synthesis.hpp
-/// Modal synthesis of the prestressed string [issue 4 §3; docs/design.md §4]: the
+/// Modal synthesis of the prestressed string [docs/design.md §4; docs/sound.md]: the
 /// exact-in-time solution of the linearised discrete string (modes.hpp),
 /// mode by mode, driven by an Excitation and recorded at pickups.
 ///
@@ -89,7 +89,7 @@
 
 #include "liebeam/audio.hpp"
 #include "liebeam/beam_model.hpp"
-#include "liebeam/config.hpp"
+#include "liebeam/modes.hpp"  // StringSetup
 #include "liebeam/retraction.hpp"
 
 namespace liebeam {
@@ -141,8 +141,6 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
                        const Excitation& excitation, const Losses& losses,
                        const AudioOptions& audio, RetractionKind map = RetractionKind::kCayley);
 
-/// A SimulationConfig read for ConfigUse::kSynth (string, excitation, audio set).
-ModalBasis modal_basis(const SimulationConfig& config);
 
 /// What happened at the hammer (strike only).
 struct ContactReport {
