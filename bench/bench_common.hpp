@@ -51,8 +51,10 @@ inline InitialConditions thrown_and_spun() {
   return initial;
 }
 
-/// The steel wire of issue 3: ρ = 7850, E = 2e11, ν = 0.3, radius 0.5 mm,
-/// length 0.6 m, pinned–pinned, stretched by α = 4e-3 (T = αEA ≈ 628 N).
+/// The stiff steel wire at audio rate
+/// [docs/validation.md, "Reference problems: Steel wire"]: ρ = 7850, E = 2e11,
+/// ν = 0.3, radius 0.5 mm, length 0.6 m, pinned–pinned, stretched by α = 4e-3
+/// (T = αEA ≈ 628 N).
 struct SteelWire {
   static constexpr double kLength = 0.6, kRadius = 0.5e-3, kStretch = 4e-3;
   BeamModel model;

@@ -1,7 +1,8 @@
 /// @file steel_wire_bench.cpp
-/// Time to solution for the steel wire of issue 3 (bench_common.hpp:
-/// SteelWire, 8 elements, pinned–pinned, α = 4e-3, first-mode velocity
-/// 0.1 m/s) over 0.1 s of simulated time:
+/// Time to solution for the stiff steel wire at audio rate (docs/validation.md,
+/// "Reference problems: Steel wire"; bench_common.hpp: SteelWire, 8 elements,
+/// pinned–pinned, α = 4e-3, first-mode velocity 0.1 m/s) over 0.1 s of
+/// simulated time:
 ///   BM_SteelWire/explicit          explicit scheme at the largest Δt ≤ its
 ///                                  stable estimate that divides 1/44100 s
 ///   BM_SteelWire/implicit          implicit variational scheme at the largest

@@ -1,5 +1,6 @@
 /// @file synth_bench.cpp
-/// Real-time factor of modal synthesis (synthesis.hpp) at 44.1 kHz [issue 4 §7]:
+/// Real-time factor of modal synthesis (synthesis.hpp) at 44.1 kHz
+/// [docs/benchmarks.md, "Modal synthesis"]:
 /// a struck string with 100 and 400 modes, oversampling 1 and 4, one pickup
 /// (velocity). Counters: `rtf` = seconds of sound per second of CPU time,
 /// `ns_per_mode_step` = CPU time per mode and internal step. The baseline

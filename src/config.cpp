@@ -1792,7 +1792,8 @@ every = 1
 
 constexpr const char* kSteelString = R"toml(# liebeam example: steel-string (modes; run it with `liebeam modes`)
 #
-# The steel string of REFERENCES.md ("Strings"): L = 0.62 m between the pins,
+# The steel string of docs/validation.md ("Reference problems: Strings"):
+# L = 0.62 m between the pins,
 # linear density 6.3387e-3 kg/m once stretched, tension 670 N. Density 7850
 # and section A = mu/7850 (diameter 1.01405 mm) are read as the stretched
 # state's, the section unchanged by the stretch alpha = T/EA = 4.15e-3: the
@@ -1822,8 +1823,9 @@ duration = 0.05
 
 constexpr const char* kPianoC4 = R"toml(# liebeam example: piano-c4 (the built-in default of `liebeam simulate`; also `liebeam synth`)
 #
-# The C4 string of REFERENCES.md ("Strings"; Chaigne & Askenfelt 1994 via
-# later reproductions): steel, L = 0.62 m, 670 N, f1 = 262.24 Hz (linearised
+# The C4 string of Chaigne & Askenfelt 1994 (via later reproductions; see
+# docs/validation.md, "Reference problems"): steel, L = 0.62 m, 670 N,
+# f1 = 262.24 Hz (linearised
 # Reissner), struck at 0.12 L by a felt hammer of 2.97 g, F = K delta^2.5.
 #   liebeam simulate                      # nonlinear string (energy-momentum), 1 s -> out/sound.wav
 #   liebeam synth                         # modal synthesis of the same string

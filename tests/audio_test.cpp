@@ -124,7 +124,7 @@ TEST(ForceFile, ErrorsNameFileAndLine) {
   EXPECT_THROW(read_force_file(temp_file("missing.csv")), std::runtime_error);
 }
 
-/// The C4 piano string of REFERENCES.md, stretched state.
+/// The C4 piano string [docs/validation.md, "Reference problems: Strings"], stretched state.
 StringLossParameters c4() {
   StringLossParameters s;
   s.tension = 670;

@@ -540,7 +540,7 @@ TEST(ConfigErrors, NodeListNeedsTwoDistinctNodes) {
                   "key 'beam.elements' is not used with beam.shape = \"nodes\"");
 }
 
-// ------------------------------------------------------------------ issue 3 keys
+// -------------------- damping, driven ends, initial state, distributed loads, file errors
 
 TEST(ConfigDamping, SixTimesNamedTimesAndMassProportional) {
   const SimulationConfig a = parse_config(

@@ -221,7 +221,8 @@ TYPED_TEST(ImplicitSchemeTest, SupportsHoldAndEnergyBalancesWithWork) {
   EXPECT_GT(integrator->poses()[3].r.z(), 1e-2);
 }
 
-/// Flying spaghetti (Simo & Vu-Quoc 1988; REFERENCES.md): L = 10 from (0, 8)
+/// Flying spaghetti (Simo & Vu-Quoc 1988;
+/// docs/validation.md, "Reference problems: Beams"): L = 10 from (0, 8)
 /// to (6, 0), force 8 along x and torque 80 about z at the end for t ≤ 2.5,
 /// then free flight. The momentum map equals the loads' impulse to round-off
 /// (dead loads, left-rectangle forcing: ΔJ = Δt Σ_j (M + r_N^j × F, F)) and is

@@ -3,9 +3,9 @@
 /// solver with the tension T), the linearisation (K = exact Hessian of the
 /// discrete potential: second finite differences; rigid spin in its null
 /// space; the string's plane decoupling; eq. 21's operator with ℍ_c, ℍ_ψ on
-/// polynomial fields) and the modes against the closed
-/// forms of REFERENCES.md "Strings": published values, 1e-3 at N = 400,
-/// O(Δs²) on a mesh sequence, for both retractions.
+/// polynomial fields) and the modes against the closed forms
+/// [docs/validation.md, "Reference problems: Strings"]: published values,
+/// 1e-3 at N = 400, O(Δs²) on a mesh sequence, for both retractions.
 
 #include <gtest/gtest.h>
 
@@ -24,7 +24,8 @@
 namespace liebeam {
 namespace {
 
-/// The REFERENCES.md steel string: L = 0.62 m, T = 670 N, μ = 6.3387e-3 kg/m.
+/// The reference steel string [docs/validation.md, "Reference problems: Strings"]:
+/// L = 0.62 m, T = 670 N, μ = 6.3387e-3 kg/m.
 /// The published values are reproduced (to their 7 digits) reading ρ = 7850
 /// and A = μ/ρ as the stretched state's, with the section unchanged by the
 /// stretch: the unstretched reference then has density ρ(1+α) (ρA/(1+α) = μ,

@@ -128,7 +128,7 @@ TEST(Statics, CayleyRollUpConvergesAtSecondOrder) {
 }
 
 // 45° bend, radius 100, clamped at the origin with tangent +y, centre
-// (100, 0, 0), dead tip force P along +z [REFERENCES.md].
+// (100, 0, 0), dead tip force P along +z [docs/validation.md, "Reference problems: Beams"].
 BeamModel bend45(double P, int elements = 8) {
   BeamModel m;
   m.reference = ReferenceShape::arc(Vector3::Zero(), Vector3::UnitY(), Vector3::UnitX(), 100.0,

@@ -19,8 +19,9 @@
 namespace liebeam {
 namespace {
 
-/// The C4 steel string of REFERENCES.md with `elements` elements and the
-/// given [excitation] / [losses] / [initial] bodies and extra [audio] keys.
+/// The C4 steel string [docs/validation.md, "Reference problems: Strings"] with
+/// `elements` elements and the given [excitation] / [losses] / [initial] bodies
+/// and extra [audio] keys.
 std::string c4_toml(int elements, const std::string& excitation, const std::string& losses = "",
                     const std::string& audio = "", const std::string& initial = "",
                     const std::string& scheme = "energy-momentum") {

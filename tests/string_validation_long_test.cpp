@@ -1,8 +1,9 @@
 /// @file string_validation_long_test.cpp
-/// Issue 4 §4 at full size (ctest label long; string_validation_test.cpp has
-/// the fast versions and the checks of the estimator): the piano C4 string
-/// of REFERENCES.md, Cayley map, energy–momentum scheme at 4× oversampling
-/// of 44.1 kHz (Δt = 1/176400 s) —
+/// The validations of the nonlinear string at full size (ctest label long;
+/// string_validation_test.cpp has the fast versions and the checks of the
+/// estimator): the piano C4 string
+/// [docs/validation.md, "Reference problems: Strings"], Cayley map,
+/// energy–momentum scheme at 4× oversampling of 44.1 kHz (Δt = 1/176400 s) —
 ///   partials with N = 200 elements, pitch glide and phantom partials with
 ///   N = 100, energy over 0.1 s (26 periods) with N = 50. About 7 min on one
 ///   core of the 2-core VM.
@@ -31,8 +32,9 @@ const testing::TestString& c4(int elements) {
 // 1. N = 200: the first 5 partials at 4× within 0.05 % of compute_modes
 // (the midpoint dispersion −(ωΔt)²/12 is 0.007 … 0.019 % here), each at the
 // midpoint rule's prediction to 1e-8; order 2 in Δt between 1× and 4×.
-// (For reference the mesh's modes vs REFERENCES.md's continuum values
-// 262.2416, 524.7959, 1317.4469 Hz for n = 1, 2, 5 are printed.)
+// (For reference the mesh's modes vs the continuum values of the steel string
+// [docs/validation.md, "Reference problems: Strings"], 262.2416, 524.7959,
+// 1317.4469 Hz for n = 1, 2, 5, are printed.)
 TEST(StringValidationLong, SmallAmplitudePartialsAtN200) {
   const testing::TestString& s = c4(200);
   const double continuum[] = {262.2416, 524.7959, 0, 0, 1317.4469};

@@ -1,10 +1,12 @@
 /// @file string_validation_test.cpp
-/// Issue 4 §4: validations of the nonlinear string at the integrator level,
+/// Validations of the nonlinear string at the integrator level against the
+/// closed forms of docs/validation.md ("Reference problems: Nonlinear string"),
 /// fast sizes (the full-size runs are string_validation_long_test.cpp). The
-/// piano C4 string of REFERENCES.md (steel, L = 0.62 m, T = 670 N) with 20
-/// elements, Cayley map, energy–momentum scheme; signals read from
-/// Integrator::poses() every step and analysed by the matrix pencil
-/// (testing/signal.hpp), itself checked first on synthetic signals.
+/// piano C4 string [docs/validation.md, "Reference problems: Strings"] (steel,
+/// L = 0.62 m, T = 670 N) with 20 elements, Cayley map, energy–momentum
+/// scheme; signals read from Integrator::poses() every step and analysed by
+/// the matrix pencil (testing/signal.hpp), itself checked first on synthetic
+/// signals.
 ///   1. small amplitude: 5 partials = compute_modes() of the same mesh within
 ///      0.05 % at Δt = 1/176400 s, and the scheme's own error is the midpoint
 ///      rule's ω̃ = (2/Δt) atan(ωΔt/2) at four Δt;
@@ -113,7 +115,7 @@ const testing::TestString& c4() {
 // trapezoidal on a linear chain), so each partial should sit at
 // ω̃ = (2/Δt) atan(ω'Δt/2), ω' = ω_modes (1 + its Kirchhoff–Carrier shift at
 // A = 1 µm, ~2e-8): checked to 1e-8 of f. At 4× |f/f_modes − 1| < 0.05 %
-// (issue 4 §4); the frequency error is of order 2 in Δt.
+// (the target of docs/validation.md); the frequency error is of order 2 in Δt.
 TEST(StringValidation, SmallAmplitudePartialsMatchTheModesAndTheMidpointDispersion) {
   std::vector<std::vector<testing::Partial>> runs;
   for (int over : {1, 2, 4}) {
@@ -142,7 +144,7 @@ constexpr double kDt = 1.0 / 88200;  // 2× oversampling: ω1Δt = 0.019
 // discretisation errors cancel) against the Kirchhoff–Carrier backbone at
 // A = the measured peak midpoint displacement, × (1 − 2T0/(3EA)): the exact
 // elliptic form and its first order (3/32)(EA/T0)(πA/L)², each within 3 % of
-// the shift (issue 4 §4), at shifts of 4 to 25 cents.
+// the shift (the target), at shifts of 4 to 25 cents.
 TEST(StringValidation, PitchGlideFollowsTheKirchhoffCarrierBackbone) {
   const double f0 = testing::run_mode_one(c4(), kDt, 1e-6, 4).frequency;
   for (double A : {2e-3, 3.5e-3, 5e-3}) {
@@ -197,7 +199,7 @@ TEST(StringValidation, TwoModesDriveTheAxialSumFrequency) {
 }
 
 // 4a. Energy–momentum, lossless, mode 1 over 4 periods. At 0.5 mm the
-// energy is exact to 1e-12 of K + V (issue 4 §4; measured 1.2e-13). At
+// energy is exact to 1e-12 of K + V (the target; measured 1.2e-13). At
 // millimetre amplitudes it is not: each step's energy changes by ~1e-14 of
 // K + V (~70 ε), with a sign bias that accumulates over a quarter period
 // (7.2e-12 at 5 mm, 4.7e-12 at 2 mm at tolerance 1e-13, as at 1e-11 with the
@@ -206,8 +208,9 @@ TEST(StringValidation, TwoModesDriveTheAxialSumFrequency) {
 // long test). It does not depend on the solver tolerance (1e-13 … 1e-10) nor
 // on the removable-singularity threshold of (3.6) (κ = 64 or 8): it is the
 // residual's round-off floor, ~1e-12 of the cancelling terms, where the
-// solve stalls at these amplitudes (README "Known limitation: the solver
-// tolerance"). Bound there: 1e-11 of K + V (stated, not the issue's 1e-12).
+// solve stalls at these amplitudes (docs/sound.md, "Known limitation: the
+// solver tolerance"). Bound there: 1e-11 of K + V (stated, instead of the
+// 1e-12 target).
 TEST(StringValidation, EnergyMomentumConservesTheEnergy) {
   for (double A : {0.5e-3, 2e-3, 5e-3}) {
     const testing::ModeOneRun m = testing::run_mode_one(c4(), kDt, A, 4, false, true);

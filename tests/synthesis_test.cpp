@@ -103,7 +103,8 @@ TEST(OscillatorStep, RejectsOverdampedAndBadArguments) {
 
 // ------------------------------------------------------------ strings
 
-/// A [string] config for synth. Defaults: the C4 string of REFERENCES.md.
+/// A [string] config for synth. Defaults: the C4 string
+/// [docs/validation.md, "Reference problems: Strings"].
 struct StringSpec {
   double length = 0.62, diameter = 0.0010139588492895472, density = 7882.56746257119;
   std::string tension_line = "tension = 670.0";

@@ -110,8 +110,9 @@ struct StringSetup {
 };
 
 /// Closed forms of the pinned–pinned prestressed string linearised about eq. 19
-/// [REFERENCES.md "Strings"], k = nπ/L0, K_s = (1+α)κGA − αEA (the plane's
-/// κGA and EI, ρA and ρI of the unstretched section):
+/// [docs/validation.md, "Reference problems: Strings"], k = nπ/L0,
+/// K_s = (1+α)κGA − αEA (the plane's κGA and EI, ρA and ρI of the
+/// unstretched section):
 /// <pre>
 ///   transverse / shear: smaller / larger root of
 ///     (κGA k² − ρAω²)(EI k² + (1+α)K_s − ρIω²) − K_s² k² = 0

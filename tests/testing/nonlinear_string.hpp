@@ -1,9 +1,9 @@
 #pragma once
-// The piano C4 string of REFERENCES.md ("Strings") as a [string] config, its
-// linearised modes (compute_modes, same map as the integrator) and a run loop
-// that records pickup signals straight from Integrator::poses(): the
-// fixtures of string_validation_test.cpp and string_validation_long_test.cpp
-// (issue 4 §4).
+// The piano C4 string [docs/validation.md, "Reference problems: Strings"] as a
+// [string] config, its linearised modes (compute_modes, same map as the
+// integrator) and a run loop that records pickup signals straight from
+// Integrator::poses(): the fixtures of string_validation_test.cpp and
+// string_validation_long_test.cpp (the validations of the nonlinear string).
 //
 // Initial state: the prestressed equilibrium poses (paper eq. 19), at rest in
 // displacement, with body twists Σ_n c_n φ_n — a combination of transverse
@@ -26,10 +26,10 @@
 
 namespace liebeam::testing {
 
-/// REFERENCES.md: steel, L = 0.62 m, μ = 6.3387e-3 kg/m (stretched), T = 670 N,
-/// ρ = 7850, E = 2e11, ν = 0.3, κ = 0.8864; ρ and A = μ/ρ read as the
-/// stretched state's (unstretched density ρ(1+α)), as `liebeam example
-/// steel-string` does.
+/// The C4 string [docs/validation.md, "Reference problems: Strings"]: steel,
+/// L = 0.62 m, μ = 6.3387e-3 kg/m (stretched), T = 670 N, ρ = 7850, E = 2e11,
+/// ν = 0.3, κ = 0.8864; ρ and A = μ/ρ read as the stretched state's
+/// (unstretched density ρ(1+α)), as `liebeam example steel-string` does.
 inline std::string piano_c4_toml(int elements) {
   const double mu = 6.3387e-3, rho = 7850, T = 670, E = 2e11;
   const double A = mu / rho, alpha = T / (E * A);
@@ -184,7 +184,7 @@ inline double midpoint_frequency(double omega, double dt) {
 }
 
 /// Kirchhoff–Carrier backbone of a single mode n = 1 of peak amplitude A
-/// (REFERENCES.md "Nonlinear string"): the exact elliptic form
+/// [docs/validation.md, "Reference problems: Nonlinear string"]: the exact elliptic form
 /// ω/ω0 = π√(1+ε)/(2K(m)), ε = EAπ²A²/(4T0L²), m = ε/(2(1+ε)).
 inline double kirchhoff_carrier_ratio(double EA, double T0, double L, double A) {
   const double eps = EA * std::numbers::pi * std::numbers::pi * A * A / (4 * T0 * L * L);

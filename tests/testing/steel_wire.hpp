@@ -1,8 +1,9 @@
 #pragma once
-// A stiff steel wire at audio rate (issue 3): ρ = 7850, E = 2e11, ν = 0.3,
-// radius 0.5 mm, length 0.6 m, pinned–pinned, stretched by α (initial poses
-// r = (1+α)X, R = I; reference = the unstretched straight wire), plucked by a
-// transverse velocity v_y = v₀ sin(πX/L).
+// A stiff steel wire at audio rate
+// [docs/validation.md, "Reference problems: Steel wire"]: ρ = 7850, E = 2e11,
+// ν = 0.3, radius 0.5 mm, length 0.6 m, pinned–pinned, stretched by α
+// (initial poses r = (1+α)X, R = I; reference = the unstretched straight
+// wire), plucked by a transverse velocity v_y = v₀ sin(πX/L).
 
 #include <cmath>
 #include <numbers>
@@ -19,7 +20,7 @@ struct SteelWire {
   Material material;
 
   /// Lowest transverse frequency [Hz] of the linearised Reissner string
-  /// (REFERENCES.md, smaller root of
+  /// (docs/validation.md, "Reference problems: Strings": smaller root of
   /// (κGAk² − ρAω²)(EIk² + (1+α)K_s − ρIω²) − K_s²k² = 0, K_s = A[(1+α)κG − αE]).
   double linear_frequency(int n = 1) const {
     const double A = section.area, I = section.I2, E = material.young, G = material.shear;

@@ -1,5 +1,6 @@
 #pragma once
-// The measurements of issue 4 §4 (string_validation_test.cpp, fast sizes;
+// The measurements that validate the nonlinear string (docs/validation.md,
+// "Validation of the nonlinear string"; string_validation_test.cpp, fast sizes;
 // string_validation_long_test.cpp, full sizes): each runs the string from
 // its equilibrium (testing/nonlinear_string.hpp), analyses the pickup
 // signals with the matrix pencil (testing/signal.hpp) and returns measured
@@ -33,7 +34,7 @@ inline double nonlinear_tolerance(int elements) {
 }
 
 /// Kirchhoff–Carrier shift of partial j when partials 1..count all have peak
-/// amplitude A (REFERENCES.md "Nonlinear string"): its own
+/// amplitude A [docs/validation.md, "Reference problems: Nonlinear string"]: its own
 /// (3/32)(EA/T0)(jπA/L)² plus Σ_{k≠j} (1/16)(EA/T0)(kπA/L)².
 inline double cross_mode_shift(const TestString& s, int j, int count, double A) {
   const double c = s.EA() / s.tension() * std::pow(std::numbers::pi * A / s.length(), 2);
@@ -143,8 +144,9 @@ inline Glide measure_glide(const TestString& s, double dt, double f0, double A, 
 
 /// Quasi-static axial response, with each axial mode's dynamic factor
 /// 1/(1 − (Ω/ω_n)²), of ρA v_tt = EA v_xx + ((EA − T0)/2) ∂x(u_x²)
-/// (REFERENCES.md "Nonlinear string"), pinned ends: v = (c/EA)(x·mean(u_x²) −
-/// ∫₀ˣ u_x²), c = (EA − T0)/2, k = π/L. For u = a₁ sin kx + a₂ sin 2kx:
+/// [docs/validation.md, "Reference problems: Nonlinear string"], pinned ends:
+/// v = (c/EA)(x·mean(u_x²) − ∫₀ˣ u_x²), c = (EA − T0)/2, k = π/L. For
+/// u = a₁ sin kx + a₂ sin 2kx:
 /// <pre>
 ///   2f₁ (a₁ = A cos ω₁t):  |v| = (c/EA) (k/8) A² |sin 2kx|             (axial mode 2)
 ///   f₁+f₂:                 |v| = (c/EA) k A₁A₂ |sin kx + sin(3kx)/3|    (axial modes 1, 3)
