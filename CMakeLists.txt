@@ -29,13 +29,42 @@ file(GLOB LIEBEAM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp
 file(GLOB LIEBEAM_INTEGRATOR_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/integrators/*.cpp)
 add_library(liebeam ${LIEBEAM_CORE_SOURCES} ${LIEBEAM_INTEGRATOR_SOURCES})
 add_library(liebeam::liebeam ALIAS liebeam)
+
+# Built-in example configs (`liebeam example NAME`): examples/<name>.toml,
+# embedded at build time, listed in the order `liebeam example --list` prints.
+set(LIEBEAM_EXAMPLES flying-beam pinned-pendulum cantilever roll-up bend45 flying-spaghetti
+    flying-spaghetti-3d right-angle steel-wire steel-string piano-c4 guitar-string pitch-glide)
+file(GLOB _example_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.toml)
+set(_example_names "")
+foreach(f ${_example_files})
+  get_filename_component(n ${f} NAME_WE)
+  list(APPEND _example_names ${n})
+endforeach()
+set(_listed ${LIEBEAM_EXAMPLES})
+list(SORT _listed)
+list(SORT _example_names)
+if(NOT _listed STREQUAL _example_names)
+  message(FATAL_ERROR "examples/*.toml (${_example_names}) and LIEBEAM_EXAMPLES (${_listed}) "
+                      "differ: list every example file, in order, in LIEBEAM_EXAMPLES")
+endif()
+set(_examples_inc ${PROJECT_BINARY_DIR}/generated/liebeam_examples.inc)
+string(REPLACE ";" "," _example_arg "${LIEBEAM_EXAMPLES}")
+add_custom_command(OUTPUT ${_examples_inc}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${_examples_inc} -DDIR=${PROJECT_SOURCE_DIR}/examples
+          -DNAMES=${_example_arg} -P ${PROJECT_SOURCE_DIR}/cmake/embed_examples.cmake
+  DEPENDS ${_example_files} ${PROJECT_SOURCE_DIR}/cmake/embed_examples.cmake
+  COMMENT "Embedding examples/*.toml"
+  VERBATIM)
+target_sources(liebeam PRIVATE ${_examples_inc})
+install(FILES ${_example_files} DESTINATION ${CMAKE_INSTALL_DATADIR}/liebeam/examples)
 target_include_directories(liebeam
   PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
     $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE
-    ${PROJECT_SOURCE_DIR})
+    ${PROJECT_SOURCE_DIR}
+    ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(liebeam
   PUBLIC Eigen3::Eigen Ceres::ceres
   PRIVATE tomlplusplus::tomlplusplus SndFile::sndfile)

@@ -109,8 +109,13 @@ endif()
 ]=])
 
   # liebeam_cli_test(NAME SCRIPT): SCRIPT runs after cli_lib.sh.
+  # liebeam_cli_test(NAME PREFIX SCRIPT) puts PREFIX (e.g. variables set
+  # from CMake) before it.
   function(liebeam_cli_test name script)
     set(file ${_cli_dir}/${name}.sh)
+    if(ARGC GREATER 2)
+      set(script "${script}${ARGV2}")  # ARGV2 whole: a script's ';' must not split it
+    endif()
     file(WRITE ${file} ". '${_cli_dir}/cli_lib.sh'\n${script}\n")
     add_test(NAME cli.${name}
              COMMAND ${LIEBEAM_BASH} ${file} $<TARGET_FILE:liebeam_cli> ${_cli_dir}/${name}
@@ -135,20 +140,26 @@ stderr_is_error "unknown example 'no-such-example' \(known: .*flying-beam"
 ]=])
 
   # The printed examples are valid configs: written to a file, they run.
-  liebeam_cli_test(example_roundtrip [=[
+  # Every file of examples/ is a built-in example, printed byte for byte by
+  # `liebeam example NAME`, and runs as it is (the static ones too, given a
+  # duration; the sound ones, whose [audio] sets the duration, for 2 ms).
+  liebeam_cli_test(example_roundtrip "EXAMPLES='${PROJECT_SOURCE_DIR}/examples'\n" [=[
 run 0 "$L" example flying-beam
 cp "$D/stdout" "$D/flying.toml"
 grep -q '^#' "$D/flying.toml" || fail "example is not commented"
 run 0 "$L" simulate "$D/flying.toml" --quiet --set integrator.duration=0.02 --out "$D/flying"
 summary "$D/flying/summary.json" ok
-for name in $("$L" example --list); do
+listed="$("$L" example --list | sort | tr '\n' ' ')"
+files="$(cd "$EXAMPLES" && ls *.toml | sed 's/\.toml$//' | sort | tr '\n' ' ')"
+[ "$listed" = "$files" ] || fail "examples/ has [$files], liebeam example --list [$listed]"
+for f in "$EXAMPLES"/*.toml; do
+  name="$(basename "$f" .toml)"
   "$L" example "$name" > "$D/$name.toml" || fail "example $name"
-  # Every example runs (the static ones too, given a duration; the sound
-  # ones, whose [audio] sets the duration, for 2 ms of sound).
-  if grep -q '^\[audio\]' "$D/$name.toml"; then short=audio.duration=0.002; else short=integrator.duration=0.02; fi
-  "$L" simulate "$D/$name.toml" --quiet --set "$short" --out "$D/$name" 2>"$D/stderr"
+  cmp -s "$f" "$D/$name.toml" || fail "liebeam example $name differs from examples/$name.toml"
+  if grep -q '^\[audio\]' "$f"; then short=audio.duration=0.002; else short=integrator.duration=0.02; fi
+  "$L" simulate "$f" --quiet --set "$short" --out "$D/$name" 2>"$D/stderr"
   rc=$?
-  [ "$rc" -eq 0 ] || { cat "$D/stderr" >&2; fail "example $name: exit code $rc"; }
+  [ "$rc" -eq 0 ] || { cat "$D/stderr" >&2; fail "examples/$name.toml: exit code $rc"; }
   summary "$D/$name/summary.json" ok
 done
 ]=])
