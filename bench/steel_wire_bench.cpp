@@ -7,7 +7,7 @@
 ///                                  stable estimate that divides 1/44100 s
 ///   BM_SteelWire/implicit          implicit variational scheme at the largest
 ///                                  Δt dividing 1/44100 s below 0.9 × its
-///                                  stability limit 2√(ρJ₂/T) (Cayley; README)
+///                                  stability limit 2√(ρJ₂/T) (Cayley; docs/schemes.md, "Implicit")
 ///   BM_SteelWire/energy_momentum   energy–momentum scheme,    Δt = 1/44100 s
 /// Each benchmark runs the whole 0.1 s once per iteration (wall time = time
 /// to solution). Accuracy is measured in the same binary against a

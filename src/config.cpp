@@ -1,69 +1,18 @@
 /// @file config.cpp
 /// TOML configuration → SimulationConfig (include/liebeam/config.hpp).
 ///
-/// Every table and key is checked against a fixed schema (kSchema below);
+/// Every table and key is checked against a fixed schema (schema() below);
 /// every value is type-checked, range-checked and must be finite; a key that
 /// the chosen variant does not use (beam.radius with shape = "straight", say)
 /// is an error, not silently ignored. Every error is one line,
 /// "file:line:column: message naming the key", thrown as ConfigError.
 ///
-/// Keys and defaults (names are interface):
-/// <pre>
-///   [beam]        shape = "straight" | "arc" | "nodes"          (default "straight")
-///                 length [m] > 0, elements ≥ 1                  (straight, arc)
-///                 origin = [0,0,0]                              (straight, arc)
-///                 direction = [1,0,0]                           (straight)
-///                 radius > 0, angle_deg ∈ (0, 360]              (arc; two of length, radius, angle_deg)
-///                 tangent = [1,0,0]                             (arc: initial unit tangent)
-///                 toward_center                                 (arc; default: the E₂ axis of the
-///                                                                smallest rotation taking E₁ to tangent,
-///                                                                [0,1,0] for the default tangent)
-///                 nodes = [{position = [..], rotation_vector = [0,0,0]}, ...]   (nodes; ≥ 2)
-///   [beam.section]   type = "circle" (radius) | "rectangle" (width, height)
-///                    | "explicit" (area, I2, I3, torsion_constant = I2 + I3)
-///   [beam.material]  density, young, shear_modulus | poisson (exactly one), shear_coefficient = 1
-///   [beam.stiffness] EA, GA, GJ, EI; EI2/EI3, GA2/GA3 override EI, GA per axis
-///   [beam.inertia]   rhoA, rhoJ = [torsion, bending₂, bending₃]
-///   [string]      (instead of [beam] and [boundary]) the prestressed string of paper
-///                 eq. 19, pinned at both ends: length = L [m] (physical, between the pins),
-///                 elements ≥ 1, diameter [m] (solid circle) or a [string.section] table
-///                 (keys of [beam.section]), density, young, shear_modulus | poisson,
-///                 shear_coefficient = 1, tension = T [N] | stretch = α (exactly one; ≥ 0,
-///                 α = T/EA). Reference: straight, unstretched, length L0 = L/(1+α) along E₁
-///                 from the origin; initial poses r = (1+α) X E₁, R = I (not initial.stretch)
-///   [boundary]    start = "free", end = "free"  ("free" | "pinned" | "clamped")
-///   [boundary.start_motion], [boundary.end_motion]   prescribed motion of a pinned or
-///                 clamped end (EndMotion): g(t) = (exp(s_θ(t) θ^) R₀, r₀ + s_d(t) d),
-///                 displacement = d [m] (spatial), rotation = θ [rad] (spatial rotation
-///                 vector; clamped ends only), each with its own profile keys
-///                 displacement_profile / displacement_times / displacement_values and
-///                 rotation_profile / rotation_times / rotation_values, read as a load's
-///                 profile / times / values ("constant" = moved at t = 0)
-///   [damping]     kelvin_voigt = [τ_torsion, τ_bending₂, τ_bending₃, τ_axial, τ_shear₂, τ_shear₃]
-///                 or by name torsion, bending, axial, shear (retardation times [s], ≥ 0,
-///                 default 0); mass_proportional = c [1/s] (≥ 0, default 0)
-///   [[loads]]     type = "force" | "moment" | "gravity" | "distributed-force" |
-///                 "distributed-moment", vector (spatial; per unit length for distributed),
-///                 node = "start" | "end" | index (force and moment only),
-///                 profile = "constant" | "ramp" (times = [t0, t1]) | "table" (times, values)
-///   [initial]     velocity = [0,0,0], angular_velocity = [0,0,0] (spatial),
-///                 or twists = [[ωx,ωy,ωz,vx,vy,vz], ...] (body twists, one per node);
-///                 stretch = α (> −1): initial poses r_a = r_0 + (1+α)(G_a.r − r_0), R_a = G_a.R
-///                 (uniform axial pre-stretch about the start node; pinned ends hold it);
-///                 mode_velocity = {mode = n ≥ 1, amplitude = A [m/s], direction = [0,1,0]}:
-///                 adds v(s) = A sin(nπ s/L) direction (s the reference arc length, L its
-///                 length) to velocity (not with twists)
-///   [integrator]  scheme = "explicit" | "implicit" | "energy-momentum", map = "cayley" | "exp" (default "cayley"),
-///                 dt = 1e-4, duration (required), tolerance = 1e-13,
-///                 max_iterations = 20, allow_unstable_time_step = false,
-///                 solver = "newton" | "ceres", reuse_jacobian = true,
-///                 max_subdivisions = 6 (0 … 30), threads = 1
-///   [output]      dir = "out", every = 1
-///   [static]      map = "exp" | "cayley" (default "exp"; not [integrator].map),
-///                 load_steps = 10, tolerance = 1e-12, max_iterations = 50,
-///                 max_bisections = 10            (liebeam static; [integrator] and its
-///                                                 duration are then optional)
-/// </pre>
+/// The keys, their types, defaults, bounds and documentation are listed once,
+/// in src/config_keys.cpp (config_keys()): the schema below is built from
+/// that list, the readers take defaults and bounds from it (View::number_key,
+/// integer_key, choice_key, …; the [integrator], [static], [output] and
+/// [audio] readers so far), and docs/config.md is generated from it
+/// (`liebeam keys`). Names are interface.
 
 #include "liebeam/config.hpp"
 
@@ -102,73 +51,35 @@ struct Schema {
   }
 };
 
-Schema values(std::initializer_list<const char*> names) {
-  Schema s;
-  s.kind = Schema::kTable;
-  for (const char* n : names) s.children.emplace_back(n, Schema{});
-  return s;
-}
-
-Schema with(Schema s, std::string name, Schema child) {
-  s.children.emplace_back(std::move(name), std::move(child));
-  return s;
-}
-
-Schema array_of(Schema s) {
-  s.kind = Schema::kArrayOfTables;
-  return s;
-}
-
+/// The schema of config_keys() (config_keys.cpp): tables, arrays of tables, values.
 const Schema& schema() {
   static const Schema root = [] {
-    Schema beam = values({"length", "elements", "shape", "origin", "direction", "radius",
-                          "angle_deg", "tangent", "toward_center"});
-    beam = with(beam, "nodes", array_of(values({"position", "rotation_vector"})));
-    beam = with(beam, "section",
-                values({"type", "radius", "width", "height", "area", "I2", "I3",
-                        "torsion_constant"}));
-    beam = with(beam, "material",
-                values({"density", "young", "shear_modulus", "poisson", "shear_coefficient"}));
-    beam = with(beam, "stiffness", values({"EA", "GA", "GJ", "EI", "EI2", "EI3", "GA2", "GA3"}));
-    beam = with(beam, "inertia", values({"rhoA", "rhoJ"}));
     Schema r;
     r.kind = Schema::kTable;
-    r.children.emplace_back("beam", beam);
-    const Schema motion = values({"displacement", "displacement_profile", "displacement_times",
-                                  "displacement_values", "rotation", "rotation_profile",
-                                  "rotation_times", "rotation_values"});
-    r.children.emplace_back(
-        "boundary", with(with(values({"start", "end"}), "start_motion", motion), "end_motion", motion));
-    r.children.emplace_back("damping", values({"kelvin_voigt", "torsion", "bending", "axial",
-                                               "shear", "mass_proportional"}));
-    r.children.emplace_back(
-        "loads", array_of(values({"type", "node", "vector", "profile", "times", "values"})));
-    r.children.emplace_back(
-        "initial", with(values({"velocity", "angular_velocity", "twists", "stretch"}),
-                        "mode_velocity", values({"mode", "amplitude", "direction"})));
-    r.children.emplace_back("integrator",
-                            values({"scheme", "map", "dt", "duration", "tolerance",
-                                    "max_iterations", "allow_unstable_time_step", "solver",
-                                    "reuse_jacobian", "max_subdivisions", "threads"}));
-    r.children.emplace_back("output", values({"dir", "every"}));
-    r.children.emplace_back(
-        "string", with(values({"length", "elements", "diameter", "density", "young", "poisson",
-                               "shear_modulus", "shear_coefficient", "tension", "stretch"}),
-                       "section",
-                       values({"type", "radius", "width", "height", "area", "I2", "I3",
-                               "torsion_constant"})));
-    r.children.emplace_back("static", values({"map", "load_steps", "tolerance", "max_iterations",
-                                              "max_bisections"}));
-    r.children.emplace_back(
-        "excitation", values({"type", "position", "direction", "pluck", "amplitude", "pulse_force",
-                              "pulse_duration", "hammer_mass", "hammer_velocity",
-                              "felt_stiffness", "felt_exponent", "file"}));
-    r.children.emplace_back(
-        "losses", values({"model", "b1", "b2", "t60_frequencies", "t60", "air_density",
-                          "air_viscosity", "viscoelastic_loss", "thermoelastic_loss"}));
-    r.children.emplace_back(
-        "audio", values({"sample_rate", "oversampling", "duration", "pickups", "quantity",
-                         "direction", "file", "format", "normalize", "gain", "modes"}));
+    for (const ConfigKey& key : config_keys()) {
+      Schema* s = &r;
+      std::string_view rest = key.path;
+      for (;;) {
+        const std::size_t dot = rest.find('.');
+        const std::string part(rest.substr(0, dot));
+        Schema* child = nullptr;
+        for (auto& [k, c] : s->children)
+          if (k == part) child = &c;
+        if (!child) {
+          s->children.emplace_back(part, Schema{});
+          child = &s->children.back().second;
+          child->kind = Schema::kTable;  // until its own entry says otherwise
+        }
+        if (dot == std::string_view::npos) {
+          child->kind = key.type == ConfigKey::Type::kTable    ? Schema::kTable
+                        : key.type == ConfigKey::Type::kTables ? Schema::kArrayOfTables
+                                                               : Schema::kValue;
+          break;
+        }
+        s = child;
+        rest = rest.substr(dot + 1);
+      }
+    }
     return r;
   }();
   return root;
@@ -505,6 +416,87 @@ class View {
     const Vector3 v = vec3_or(k, def);
     if (!(v.norm() > 0)) violates(k, "|" + std::string(k) + "| > 0");
     return v.normalized();
+  }
+
+  // ---- keys described in config_keys(): default and bounds from there
+
+  /// The description of key k of this table (an entry "a[i]" of an array of
+  /// tables is described as "a").
+  const ConfigKey& spec(std::string_view k) const {
+    std::string p = key(k);
+    for (std::size_t b; (b = p.find('[')) != std::string::npos;) p.erase(b, p.find(']', b) - b + 1);
+    const ConfigKey* c = find_config_key(p);
+    if (!c) throw std::logic_error("config key '" + p + "' is not described in config_keys()");
+    return *c;
+  }
+  /// The default of k as a TOML node (null when k has none).
+  static toml::table parsed_default(const ConfigKey& c) {
+    const std::string text = "x = " + std::string(c.default_value);
+    return toml::parse(std::string_view(text), std::string_view("config_keys()"));
+  }
+  /// A number or integer key: its value, else its default (missing when it
+  /// has none), checked against its bounds.
+  double number_key(std::string_view k) const {
+    const ConfigKey& c = spec(k);
+    std::optional<double> v;
+    if (c.type != ConfigKey::Type::kInteger) {
+      v = opt_number(k);
+    } else if (const auto i = opt_integer(k)) {
+      v = static_cast<double>(*i);
+    }
+    if (!v) {
+      if (c.default_value.empty()) missing(k);
+      v = as_number(*parsed_default(c).get("x"));
+    }
+    const bool below = c.min_open ? !(*v > c.min) : !(*v >= c.min);
+    const bool above = c.max_open ? !(*v < c.max) : !(*v <= c.max);
+    if (below || above) violates(k, bound_text(c, k));
+    return *v;
+  }
+  long integer_key(std::string_view k) const { return static_cast<long>(number_key(k)); }
+  bool boolean_key(std::string_view k) const {
+    const ConfigKey& c = spec(k);
+    return boolean_or(k, parsed_default(c).get("x")->value_or(false));
+  }
+  /// A choice key: one of its values; its default when absent.
+  std::string choice_key(std::string_view k) const {
+    const ConfigKey& c = spec(k);
+    std::vector<std::string> choices;
+    for (std::size_t b = 0; b <= c.values.size();) {
+      const std::size_t e = std::min(c.values.find('|', b), c.values.size());
+      choices.emplace_back(c.values.substr(b, e - b));
+      b = e + 1;
+    }
+    const auto v = opt_string(k);
+    if (!v) {
+      if (c.default_value.empty()) missing(k);
+      return std::string(*parsed_default(c).get("x")->value<std::string>());
+    }
+    for (const std::string& choice : choices)
+      if (*v == choice) return *v;
+    std::string list;
+    for (const std::string& choice : choices) list += (list.empty() ? "" : ", ") + toml_quote(choice);
+    fail_key(k, key(k) + " = " + toml_quote(*v) + " must be one of " + list);
+  }
+  /// A string key, else its default.
+  std::string string_key(std::string_view k) const {
+    const ConfigKey& c = spec(k);
+    if (const auto v = opt_string(k)) return *v;
+    if (c.default_value.empty()) missing(k);
+    return std::string(*parsed_default(c).get("x")->value<std::string>());
+  }
+  /// "0 < tolerance < 1", "dt > 0", "1 ≤ every ≤ 1000000000000".
+  static std::string bound_text(const ConfigKey& c, std::string_view k) {
+    const auto num = [&](double x) {
+      return c.type == ConfigKey::Type::kInteger ? std::to_string(static_cast<long long>(x))
+                                                 : number_text(x);
+    };
+    const bool lo = std::isfinite(c.min), hi = std::isfinite(c.max);
+    if (lo && hi) return num(c.min) + (c.min_open ? " < " : " ≤ ") + std::string(k) +
+                         (c.max_open ? " < " : " ≤ ") + num(c.max);
+    if (lo) return std::string(k) + (c.min_open ? " > " : " ≥ ") + num(c.min);
+    if (hi) return std::string(k) + (c.max_open ? " < " : " ≤ ") + num(c.max);
+    return std::string(k) + " in range";
   }
 
   View table(std::string_view k) const {
@@ -1027,24 +1019,17 @@ InitialConditions read_initial(const View& initial, const ReferenceShape& shape)
 
 IntegratorOptions read_integrator(const View& v, double* duration, bool need_duration) {
   IntegratorOptions o;
-  const std::string scheme = v.choice("scheme", "explicit", {"explicit", "implicit", "energy-momentum"});
-  if (!parse_scheme(scheme, &o.scheme)) v.violates("scheme", "a known scheme");
-  const std::string map = v.choice("map", "cayley", {"cayley", "exp"});
-  if (!parse_retraction(map, &o.map)) v.violates("map", "a known map");
-  o.dt = v.number_or("dt", o.dt);
-  if (!(o.dt > 0)) v.violates("dt", "dt > 0");
-  *duration = need_duration ? v.positive("duration") : v.opt_positive("duration").value_or(0);
-  o.tolerance = v.number_or("tolerance", o.tolerance);
-  if (!(o.tolerance > 0 && o.tolerance < 1)) v.violates("tolerance", "0 < tolerance < 1");
-  o.max_iterations =
-      static_cast<int>(v.integer_in("max_iterations", o.max_iterations, 1, 1'000'000));
-  o.allow_unstable_time_step = v.boolean_or("allow_unstable_time_step", false);
-  const std::string solver = v.choice("solver", "newton", {"newton", "ceres"});
-  if (!parse_solver(solver, &o.solver)) v.violates("solver", "a known solver");
-  o.reuse_jacobian = v.boolean_or("reuse_jacobian", o.reuse_jacobian);
-  o.max_subdivisions =
-      static_cast<int>(v.integer_in("max_subdivisions", o.max_subdivisions, 0, 30));
-  o.threads = static_cast<int>(v.integer_in("threads", o.threads, 1, 1024));
+  if (!parse_scheme(v.choice_key("scheme"), &o.scheme)) v.violates("scheme", "a known scheme");
+  if (!parse_retraction(v.choice_key("map"), &o.map)) v.violates("map", "a known map");
+  o.dt = v.number_key("dt");
+  *duration = need_duration || v.has("duration") ? v.number_key("duration") : 0;
+  o.tolerance = v.number_key("tolerance");
+  o.max_iterations = static_cast<int>(v.integer_key("max_iterations"));
+  o.allow_unstable_time_step = v.boolean_key("allow_unstable_time_step");
+  if (!parse_solver(v.choice_key("solver"), &o.solver)) v.violates("solver", "a known solver");
+  o.reuse_jacobian = v.boolean_key("reuse_jacobian");
+  o.max_subdivisions = static_cast<int>(v.integer_key("max_subdivisions"));
+  o.threads = static_cast<int>(v.integer_key("threads"));
   library_check(v.where(), [&] { o.validate(); });
   return o;
 }
@@ -1052,23 +1037,20 @@ IntegratorOptions read_integrator(const View& v, double* duration, bool need_dur
 /// [static]: StaticOptions of `liebeam static`.
 StaticOptions read_static(const View& v) {
   StaticOptions o;
-  const std::string map = v.choice("map", "exp", {"exp", "cayley"});
-  if (!parse_retraction(map, &o.map)) v.violates("map", "a known map");
-  o.load_steps = static_cast<int>(v.integer_in("load_steps", o.load_steps, 1, 1'000'000));
-  o.tolerance = v.number_or("tolerance", o.tolerance);
-  if (!(o.tolerance > 0 && o.tolerance < 1)) v.violates("tolerance", "0 < tolerance < 1");
-  o.max_iterations =
-      static_cast<int>(v.integer_in("max_iterations", o.max_iterations, 1, 1'000'000));
-  o.max_bisections = static_cast<int>(v.integer_in("max_bisections", o.max_bisections, 0, 30));
+  if (!parse_retraction(v.choice_key("map"), &o.map)) v.violates("map", "a known map");
+  o.load_steps = static_cast<int>(v.integer_key("load_steps"));
+  o.tolerance = v.number_key("tolerance");
+  o.max_iterations = static_cast<int>(v.integer_key("max_iterations"));
+  o.max_bisections = static_cast<int>(v.integer_key("max_bisections"));
   library_check(v.where(), [&] { o.validate(); });
   return o;
 }
 
 OutputOptions read_output(const View& v) {
   OutputOptions o;
-  o.dir = v.opt_string("dir").value_or(o.dir);
+  o.dir = v.string_key("dir");
   if (o.dir.empty()) v.violates("dir", "a non-empty path");
-  o.every = v.integer_in("every", o.every, 1, 1'000'000'000'000L);
+  o.every = v.integer_key("every");
   return o;
 }
 
@@ -1124,7 +1106,7 @@ Vector3 read_transverse(const View& v, const char* k) {
   return d;
 }
 
-/// [excitation] (README "Sound"). A relative force file is taken from the
+/// [excitation] (docs/sound.md). A relative force file is taken from the
 /// config file's folder.
 Excitation read_excitation(const View& v, const std::string& source) {
   Excitation e;
@@ -1204,37 +1186,37 @@ Losses read_losses(const View& v) {
   return l;
 }
 
-/// [audio] (README "Sound"); its defaults when the table is absent.
+/// [audio] (docs/sound.md); its defaults when the table is absent.
 AudioOptions read_audio(const View& v) {
   AudioOptions a;
-  a.sample_rate = static_cast<int>(v.integer_in("sample_rate", a.sample_rate, 1, 1'000'000));
+  a.sample_rate = static_cast<int>(v.integer_key("sample_rate"));
   if (a.sample_rate != 44100 && a.sample_rate != 48000 && a.sample_rate != 96000)
     v.violates("sample_rate", "sample_rate ∈ {44100, 48000, 96000}");
-  a.oversampling = static_cast<int>(v.integer_in("oversampling", a.oversampling, 1, 64));
-  a.duration = v.opt_positive("duration").value_or(a.duration);
+  a.oversampling = static_cast<int>(v.integer_key("oversampling"));
+  a.duration = v.number_key("duration");
   if (const auto p = v.opt_numbers("pickups")) {
     if (p->empty()) v.violates("pickups", "at least one pickup");
     for (double x : *p)
       if (!(x > 0 && x < 1)) v.violates("pickups", "0 < pickup < 1 (fractions of the length)");
     a.pickups = *p;
   }
-  const std::string q = v.choice("quantity", "velocity", {"displacement", "velocity", "bridge-force"});
+  const std::string q = v.choice_key("quantity");
   a.quantity = q == "displacement" ? AudioOptions::Quantity::kDisplacement
              : q == "velocity"     ? AudioOptions::Quantity::kVelocity
                                    : AudioOptions::Quantity::kBridgeForce;
   a.direction = read_transverse(v, "direction");
-  a.file = v.opt_string("file").value_or(a.file);
+  a.file = v.string_key("file");
   if (a.file.empty() || a.file.find('/') != std::string::npos)
     v.violates("file", "a plain file name (written in the output folder)");
-  const std::string fmt = v.choice("format", "float", {"float", "pcm24"});
-  a.format = fmt == "float" ? AudioOptions::SampleFormat::kFloat : AudioOptions::SampleFormat::kPcm24;
-  a.normalize = v.boolean_or("normalize", true);
+  a.format = v.choice_key("format") == "float" ? AudioOptions::SampleFormat::kFloat
+                                              : AudioOptions::SampleFormat::kPcm24;
+  a.normalize = v.boolean_key("normalize");
   if (a.normalize) {
     v.forbid({"gain"}, "is only used with audio.normalize = false");
   } else {
-    a.gain = v.opt_positive("gain").value_or(a.gain);
+    a.gain = v.number_key("gain");
   }
-  a.modes = static_cast<int>(v.integer_in("modes", 0, 0, 1'000'000));
+  a.modes = static_cast<int>(v.integer_key("modes"));
   library_check(v.where(), [&] { a.validate(); });
   return a;
 }

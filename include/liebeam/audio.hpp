@@ -5,7 +5,7 @@
 /// synthesis (`liebeam synth`, synthesis.hpp) and by the nonlinear string
 /// (`liebeam simulate` with [audio]); none of it knows which one runs.
 ///
-/// Conventions (README "Sound"):
+/// Conventions (docs/sound.md):
 /// - positions along the string (excitation point, pickups) are fractions of
 ///   the length from the start pin, in (0, 1);
 /// - transverse quantities are measured along `direction` (unit, ⟂ E₁;

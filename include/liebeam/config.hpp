@@ -2,9 +2,11 @@
 /// @file config.hpp
 /// Simulation configuration: TOML file (+ --set overrides) → model, initial
 /// conditions, integrator options, duration, output options.
-/// The keys are part of the interface; README.md lists them.
+/// The keys are part of the interface; docs/config.md lists them (`liebeam keys`).
 
+#include <limits>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -39,7 +41,7 @@ struct SimulationConfig {
   /// initial.poses the equilibrium).
   std::optional<StringSetup> string;
   /// Sound (a [string] config read for ConfigUse::kSynth, or for kSimulate
-  /// with an [audio] table; README "Sound"): then excitation and audio are
+  /// with an [audio] table; docs/sound.md): then excitation and audio are
   /// set (audio with its defaults if [audio] is absent), and for simulate
   /// integrator.dt = audio.time_step(), duration = audio.duration, the
   /// scheme energy-momentum unless integrator.scheme says otherwise.
@@ -74,6 +76,39 @@ SimulationConfig parse_config(std::string_view toml_text, const std::string& sou
 SimulationConfig load_config(const std::string& path,
                              const std::vector<std::string>& overrides = {},
                              ConfigUse use = ConfigUse::kSimulate);
+
+/// One configuration key or table: the single description from which the
+/// config reader's schema (unknown keys, did-you-mean), its defaults and
+/// bounds, and docs/config.md (`liebeam keys`) come (src/config_keys.cpp).
+struct ConfigKey {
+  enum class Type {
+    kTable, kTables,  ///< [a.b], [[a]] (keys of an array of tables are "a.key")
+    kNumber, kInteger, kBoolean, kString,
+    kChoice,          ///< a string, one of `values` ("a|b|c")
+    kVector,          ///< 3 numbers
+    kNumbers,         ///< an array of numbers
+    kValue,           ///< more than one type (the doc says which)
+  };
+  std::string_view path;           ///< dotted, e.g. "integrator.dt"
+  Type type = Type::kValue;
+  std::string_view default_value;  ///< as TOML; empty: required, or depends on other keys
+  std::string_view values;         ///< kChoice: the choices, "a|b|c"
+  std::string_view doc;            ///< one or two sentences
+  /// kNumber, kInteger: the value lies in [min, max] (open ends with
+  /// min_open / max_open; ±inf: unbounded).
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool min_open = false, max_open = false;
+
+  /// The range as text: "> 0", "[0, 30]", "\"a\" | \"b\"" (empty if none).
+  std::string range() const;
+};
+/// Every key, tables first within each table, in documentation order.
+std::span<const ConfigKey> config_keys();
+/// The key at `path` ("integrator.dt"), or nullptr.
+const ConfigKey* find_config_key(std::string_view path);
+/// docs/config.md: the reference of every key, generated from config_keys().
+std::string config_reference();
 
 /// What a config builds beyond the model (config → model): the nonlinear
 /// string of a [string] config with its [excitation] and [losses], run at

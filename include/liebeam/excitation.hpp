@@ -2,7 +2,7 @@
 /// @file excitation.hpp
 /// The nonlinear string as an instrument: a [string] model run by any
 /// Integrator, set in motion by an Excitation, damped by Losses and heard at
-/// the pickups of AudioOptions (audio.hpp; README "Sound"). Data flows
+/// the pickups of AudioOptions (audio.hpp; docs/sound.md). Data flows
 /// config → NonlinearString (model + initial conditions) → integrator →
 /// observers (StringDriver, AudioRecorder); the schemes never know about sound.
 ///

@@ -7,6 +7,7 @@
 ///   liebeam modes [CONFIG.toml] [--count K] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam synth [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam example [NAME] [--list]
+///   liebeam keys                      (every config key: docs/config.md)
 ///   liebeam --version
 /// </pre>
 /// Exit codes: 0 success; 1 unexpected error (I/O failure while writing,
@@ -562,6 +563,9 @@ int run_cli(int argc, char** argv) {
       "synth", "Modal synthesis of a [string] config's excitation to a WAV file (no CONFIG: the "
                "built-in " + std::string(kDefaultSynthExample) + " example at string.elements=200)");
   add_config_options(syn, &synth_args, "synth.json", "end report");
+  CLI::App* keys = app.add_subcommand(
+      "keys", "Print every configuration key with its type, default and range (Markdown: "
+              "docs/config.md)");
   std::string example_name;
   bool list = false;
   CLI::App* ex = app.add_subcommand("example", "Print a built-in config (runnable as printed)");
@@ -579,7 +583,12 @@ int run_cli(int argc, char** argv) {
   if (mod->parsed()) return modes(modes_args, modes_count);
   if (syn->parsed()) return synth(synth_args);
   if (ex->parsed()) return example(example_name, list);
-  return error("a command is required: simulate, static, modes, synth or example (run 'liebeam --help')",
+  if (keys->parsed()) {
+    std::cout << liebeam::config_reference();
+    std::cout.flush();
+    return std::cout ? kExitOk : error("cannot write to stdout", kExitInternal);
+  }
+  return error("a command is required: simulate, static, modes, synth, example or keys (run 'liebeam --help')",
                kExitBadInput);
 }
 
