@@ -10,9 +10,11 @@
 /// The keys, their types, defaults, bounds and documentation are listed once,
 /// in src/config_keys.cpp (config_keys()): the schema below is built from
 /// that list, the readers take defaults and bounds from it (View::number_key,
-/// integer_key, choice_key, …; the [integrator], [static], [output] and
-/// [audio] readers so far), and docs/config.md is generated from it
-/// (`liebeam keys`). Names are interface.
+/// integer_key, choice_key, vector_key, …), and docs/config.md is generated
+/// from it (`liebeam keys`). What stays in the readers is what one key's
+/// description cannot say: which keys go together or exclude each other,
+/// and checks across keys (an arc's length against radius × angle). Names
+/// are interface.
 
 #include "liebeam/config.hpp"
 
@@ -310,23 +312,6 @@ class View {
     if (!std::isfinite(*v)) wrong_type(k, "finite");
     return v;
   }
-  double number(std::string_view k) const {
-    const auto v = opt_number(k);
-    if (!v) missing(k);
-    return *v;
-  }
-  double number_or(std::string_view k, double def) const { return opt_number(k).value_or(def); }
-  /// A number > 0.
-  double positive(std::string_view k) const {
-    const double v = number(k);
-    if (!(v > 0)) violates(k, std::string(k) + " > 0");
-    return v;
-  }
-  std::optional<double> opt_positive(std::string_view k) const {
-    const auto v = opt_number(k);
-    if (v && !(*v > 0)) violates(k, std::string(k) + " > 0");
-    return v;
-  }
 
   std::optional<long> opt_integer(std::string_view k) const {
     const toml::node* n = find(k);
@@ -334,15 +319,6 @@ class View {
     const auto* i = n->as_integer();
     if (!i) wrong_type(k, "an integer");
     return static_cast<long>(i->get());
-  }
-  /// An integer in [lo, hi].
-  long integer_in(std::string_view k, std::optional<long> def, long lo, long hi) const {
-    const auto v = opt_integer(k);
-    if (!v && !def) missing(k);
-    const long x = v ? *v : *def;
-    if (x < lo || x > hi)
-      violates(k, std::to_string(lo) + " ≤ " + std::string(k) + " ≤ " + std::to_string(hi));
-    return x;
   }
 
   std::optional<std::string> opt_string(std::string_view k) const {
@@ -403,19 +379,8 @@ class View {
     if (!v) return std::nullopt;
     return Vector3((*v)[0], (*v)[1], (*v)[2]);
   }
-  Vector3 vec3(std::string_view k) const {
-    const auto v = opt_vec3(k);
-    if (!v) missing(k);
-    return *v;
-  }
   Vector3 vec3_or(std::string_view k, const Vector3& def) const {
     return opt_vec3(k).value_or(def);
-  }
-  /// A 3-vector with non-zero norm, normalised.
-  Vector3 direction_or(std::string_view k, const Vector3& def) const {
-    const Vector3 v = vec3_or(k, def);
-    if (!(v.norm() > 0)) violates(k, "|" + std::string(k) + "| > 0");
-    return v.normalized();
   }
 
   // ---- keys described in config_keys(): default and bounds from there
@@ -484,6 +449,29 @@ class View {
     if (const auto v = opt_string(k)) return *v;
     if (c.default_value.empty()) missing(k);
     return std::string(*parsed_default(c).get("x")->value<std::string>());
+  }
+  /// A number key that has no default: its value if present (checked
+  /// against its bounds), else none.
+  std::optional<double> opt_number_key(std::string_view k) const {
+    if (!has(k)) {
+      find(k);
+      return std::nullopt;
+    }
+    return number_key(k);
+  }
+  /// A 3-vector key: its value, else its default (missing when it has none).
+  Vector3 vector_key(std::string_view k) const {
+    const ConfigKey& c = spec(k);
+    if (const auto v = opt_vec3(k)) return *v;
+    if (c.default_value.empty()) missing(k);
+    const auto d = numbers_of(*parsed_default(c).get("x"), k, 3);
+    return Vector3(d[0], d[1], d[2]);
+  }
+  /// A direction key: vector_key with non-zero norm, normalised.
+  Vector3 direction_key(std::string_view k) const {
+    const Vector3 v = vector_key(k);
+    if (!(v.norm() > 0)) violates(k, "|" + std::string(k) + "| > 0");
+    return v.normalized();
   }
   /// "0 < tolerance < 1", "dt > 0", "1 ≤ every ≤ 1000000000000".
   static std::string bound_text(const ConfigKey& c, std::string_view k) {
@@ -650,7 +638,7 @@ void apply_override(toml::table& root, const std::string& spec) {
 // ------------------------------------------------------------------ building
 
 ReferenceShape read_shape(const View& beam) {
-  const std::string shape = beam.choice("shape", "straight", {"straight", "arc", "nodes"});
+  const std::string shape = beam.choice_key("shape");
   if (shape == "nodes") {
     beam.forbid({"length", "elements", "origin", "direction", "radius", "angle_deg", "tangent",
                  "toward_center"},
@@ -664,8 +652,8 @@ ReferenceShape read_shape(const View& beam) {
     std::vector<Se3> poses;
     for (size_t i = 0; i < nodes.size(); ++i) {
       const View& n = nodes[i];
-      const Vector3 r = n.vec3("position");
-      const Vector3 theta = n.vec3_or("rotation_vector", Vector3::Zero());
+      const Vector3 r = n.vector_key("position");
+      const Vector3 theta = n.vector_key("rotation_vector");
       if (i > 0 && !((r - poses.back().r).norm() > 0))
         n.fail_key("position", n.key("position") + " = " + show_vector(r) +
                                    " coincides with the previous node (element length 0)");
@@ -675,24 +663,22 @@ ReferenceShape read_shape(const View& beam) {
   }
 
   beam.forbid({"nodes"}, "is only used with beam.shape = \"nodes\"");
-  const int elements = static_cast<int>(beam.integer_in("elements", std::nullopt, 1, 10'000'000));
-  const Vector3 origin = beam.vec3_or("origin", Vector3::Zero());
+  const int elements = static_cast<int>(beam.integer_key("elements"));
+  const Vector3 origin = beam.vector_key("origin");
 
   if (shape == "straight") {
     beam.forbid({"radius", "angle_deg", "tangent", "toward_center"},
                 "is only used with beam.shape = \"arc\"");
-    const double length = beam.positive("length");
-    const Vector3 direction = beam.direction_or("direction", Vector3::UnitX());
+    const double length = beam.number_key("length");
+    const Vector3 direction = beam.direction_key("direction");
     return ReferenceShape::straight(origin, direction, length, elements);
   }
 
   // Arc: any two of length, radius, angle_deg (all three must agree).
   beam.forbid({"direction"}, "is not used with beam.shape = \"arc\" (use beam.tangent)");
-  const auto length = beam.opt_positive("length");
-  const auto radius = beam.opt_positive("radius");
-  const auto angle_deg = beam.opt_number("angle_deg");
-  if (angle_deg && !(*angle_deg > 0 && *angle_deg <= 360))
-    beam.violates("angle_deg", "0 < angle_deg ≤ 360");
+  const auto length = beam.opt_number_key("length");
+  const auto radius = beam.opt_number_key("radius");
+  const auto angle_deg = beam.opt_number_key("angle_deg");
   const int given = (length ? 1 : 0) + (radius ? 1 : 0) + (angle_deg ? 1 : 0);
   if (given < 2)
     fail(beam.where(), std::string("missing key '") +
@@ -718,7 +704,7 @@ ReferenceShape read_shape(const View& beam) {
     phi = *angle_deg * kDeg;
     rho = *length / phi;
   }
-  const Vector3 tangent = beam.direction_or("tangent", Vector3::UnitX());
+  const Vector3 tangent = beam.direction_key("tangent");
   // Default: E₂ of the smallest rotation taking E₁ to the tangent.
   const Vector3 default_normal =
       Eigen::Quaterniond::FromTwoVectors(Vector3::UnitX(), tangent).toRotationMatrix().col(1);
@@ -731,30 +717,30 @@ ReferenceShape read_shape(const View& beam) {
 
 /// [beam.section] or [string.section]: Section from type and its keys.
 Section read_section(const View& section) {
-  const std::string type = section.choice("type", nullptr, {"circle", "rectangle", "explicit"});
+  const std::string type = section.choice_key("type");
   const std::string why = "is not used by " + section.key("type") + " = " + toml_quote(type);
   if (type == "circle") {
     section.forbid({"width", "height", "area", "I2", "I3", "torsion_constant"}, why);
-    return Section::circle(section.positive("radius"));
+    return Section::circle(section.number_key("radius"));
   }
   if (type == "rectangle") {
     section.forbid({"radius", "area", "I2", "I3", "torsion_constant"}, why);
-    const double b = section.positive("width");
-    return Section::rectangle(b, section.positive("height"));
+    const double b = section.number_key("width");
+    return Section::rectangle(b, section.number_key("height"));
   }
   section.forbid({"radius", "width", "height"}, why);
-  const double A = section.positive("area");
-  const double I2 = section.positive("I2");
-  const double I3 = section.positive("I3");
-  return Section::explicit_values(A, I2, I3, section.opt_positive("torsion_constant"));
+  const double A = section.number_key("area");
+  const double I2 = section.number_key("I2");
+  const double I3 = section.number_key("I3");
+  return Section::explicit_values(A, I2, I3, section.opt_number_key("torsion_constant"));
 }
 
 /// [beam.material] or the material keys of [string]: density, young,
 /// shear_modulus | poisson (exactly one), shear_coefficient = 1.
 Material read_material(const View& material) {
-  const double rho = material.positive("density");
-  const double E = material.positive("young");
-  const double kappa = material.opt_positive("shear_coefficient").value_or(1.0);
+  const double rho = material.number_key("density");
+  const double E = material.number_key("young");
+  const double kappa = material.number_key("shear_coefficient");
   const bool has_G = material.has("shear_modulus"), has_nu = material.has("poisson");
   if (has_G && has_nu)
     material.fail_key("poisson", material.key("shear_modulus") + " and " +
@@ -765,12 +751,11 @@ Material read_material(const View& material) {
     Material m;
     m.density = rho;
     m.young = E;
-    m.shear = material.positive("shear_modulus");
+    m.shear = material.number_key("shear_modulus");
     m.shear_coefficient = kappa;
     return m;
   }
-  const double nu = material.number("poisson");
-  if (!(nu > -1 && nu < 0.5)) material.violates("poisson", "-1 < poisson < 0.5");
+  const double nu = material.number_key("poisson");
   return Material::from_poisson(rho, E, nu, kappa);
 }
 
@@ -804,9 +789,9 @@ BeamProperties read_properties(const View& beam) {
       fail(stiffness.where(), "missing table [beam.inertia] (required with [beam.stiffness])");
     // EI (GA) for both axes, or EI2/EI3 (GA2/GA3) per axis.
     const auto per_axis = [&](const char* both, const char* k2, const char* k3) {
-      const auto v = stiffness.opt_positive(both);
-      const auto v2 = stiffness.opt_positive(k2);
-      const auto v3 = stiffness.opt_positive(k3);
+      const auto v = stiffness.opt_number_key(both);
+      const auto v2 = stiffness.opt_number_key(k2);
+      const auto v3 = stiffness.opt_number_key(k3);
       if (v && v2 && v3)
         stiffness.unused(both, std::string("is unused when both ") + stiffness.key(k2) +
                                    " and " + stiffness.key(k3) + " are given");
@@ -815,12 +800,12 @@ BeamProperties read_properties(const View& beam) {
                                     stiffness.key(k3) + "')");
       return std::pair<double, double>(v2 ? *v2 : *v, v3 ? *v3 : *v);
     };
-    const double EA = stiffness.positive("EA");
+    const double EA = stiffness.number_key("EA");
     const auto [GA2, GA3] = per_axis("GA", "GA2", "GA3");
-    const double GJ = stiffness.positive("GJ");
+    const double GJ = stiffness.number_key("GJ");
     const auto [EI2, EI3] = per_axis("EI", "EI2", "EI3");
-    const double rhoA = inertia.positive("rhoA");
-    const Vector3 rhoJ = inertia.vec3("rhoJ");
+    const double rhoA = inertia.number_key("rhoA");
+    const Vector3 rhoJ = inertia.vector_key("rhoJ");
     if (!(rhoJ.minCoeff() > 0)) inertia.violates("rhoJ", "all entries > 0");
     p = BeamProperties::from_constants(EA, GA2, GA3, GJ, EI2, EI3, rhoA, rhoJ);
   }
@@ -829,7 +814,7 @@ BeamProperties read_properties(const View& beam) {
 }
 
 Support read_support(const View& boundary, const char* k) {
-  const std::string s = boundary.choice(k, "free", {"free", "pinned", "clamped"});
+  const std::string s = boundary.choice_key(k);
   Support out = Support::kFree;
   if (!parse_support(s, &out)) boundary.violates(k, "a known support");
   return out;
@@ -839,7 +824,7 @@ Support read_support(const View& boundary, const char* k) {
 /// (the prefix is "" for loads, "displacement_" / "rotation_" for end motions).
 TimeProfile read_profile(const View& load, const std::string& prefix = "") {
   const std::string kp = prefix + "profile", kt = prefix + "times", kv = prefix + "values";
-  const std::string kind = load.choice(kp, "constant", {"constant", "ramp", "table"});
+  const std::string kind = load.choice_key(kp);
   const std::string why = "is not used by " + kp + " = " + toml_quote(kind);
   TimeProfile p;
   if (kind == "constant") {
@@ -879,7 +864,7 @@ std::optional<EndMotion> read_motion(const View& boundary, const char* k, Suppor
     fail(v.where(), "[" + v.path() + "] needs boundary." + end +
                         " = \"pinned\" or \"clamped\" (a free end cannot be driven)");
   EndMotion m;
-  m.displacement = v.vec3_or("displacement", Vector3::Zero());
+  m.displacement = v.vector_key("displacement");
   if (v.has("displacement")) {
     m.displacement_profile = read_profile(v, "displacement_");
   } else {
@@ -890,7 +875,7 @@ std::optional<EndMotion> read_motion(const View& boundary, const char* k, Suppor
     if (support == Support::kPinned)
       v.unused("rotation", std::string("cannot drive a pinned end's rotation (boundary.") + end +
                                " = \"clamped\" to prescribe it)");
-    m.rotation = v.vec3("rotation");
+    m.rotation = v.vector_key("rotation");
     m.rotation_profile = read_profile(v, "rotation_");
   } else {
     v.forbid({"rotation_profile", "rotation_times", "rotation_values"},
@@ -908,11 +893,7 @@ std::optional<EndMotion> read_motion(const View& boundary, const char* k, Suppor
 Damping read_damping(const View& v) {
   Damping d;
   if (!v.present()) return d;
-  const auto non_negative = [&](const char* k) {
-    const double x = v.number_or(k, 0);
-    if (!(x >= 0)) v.violates(k, std::string(k) + " >= 0");
-    return x;
-  };
+  const auto non_negative = [&](const char* k) { return v.number_key(k); };
   if (v.has("kelvin_voigt")) {
     v.forbid({"torsion", "bending", "axial", "shear"},
              "cannot be combined with damping.kelvin_voigt (give the six times or the named ones)");
@@ -931,13 +912,12 @@ Damping read_damping(const View& v) {
 }
 
 Load read_load(const View& load, int nodes) {
-  const std::string type = load.choice(
-      "type", nullptr, {"force", "moment", "gravity", "distributed-force", "distributed-moment"});
+  const std::string type = load.choice_key("type");
   Load l;
   for (Load::Kind k : {Load::Kind::kForce, Load::Kind::kMoment, Load::Kind::kGravity,
                        Load::Kind::kDistributedForce, Load::Kind::kDistributedMoment})
     if (type == to_string(k)) l.kind = k;
-  l.vector = load.vec3("vector");
+  l.vector = load.vector_key("vector");
   if (l.kind != Load::Kind::kForce && l.kind != Load::Kind::kMoment) {
     load.forbid({"node"}, "is not used by type = \"" + type + "\" (it acts on the whole beam)");
     l.node = 0;
@@ -994,15 +974,15 @@ InitialConditions read_initial(const View& initial, const ReferenceShape& shape)
     }
     return ic;
   }
-  ic.velocity = initial.vec3_or("velocity", Vector3::Zero());
-  ic.angular_velocity = initial.vec3_or("angular_velocity", Vector3::Zero());
+  ic.velocity = initial.vector_key("velocity");
+  ic.angular_velocity = initial.vector_key("angular_velocity");
   const View mode = initial.table("mode_velocity");
   if (mode.present()) {
     // v(s) = amplitude sin(mode π s/L) direction at arc length s of the
     // reference, added to the uniform velocity; stored as body twists.
-    const long n = mode.integer_in("mode", std::nullopt, 1, 1'000'000);
-    const double amplitude = mode.number("amplitude");
-    const Vector3 direction = mode.direction_or("direction", Vector3::UnitY());
+    const long n = mode.integer_key("mode");
+    const double amplitude = mode.number_key("amplitude");
+    const Vector3 direction = mode.direction_key("direction");
     const std::vector<Se3>& poses = ic.poses.empty() ? shape.poses : ic.poses;
     const double L = shape.length();
     double s = 0;
@@ -1061,8 +1041,8 @@ OutputOptions read_output(const View& v) {
 /// α = T/EA from tension = T, or stretch = α (exactly one of the two).
 StringSetup read_string(const View& str, BeamModel* model) {
   StringSetup st;
-  st.length = str.positive("length");
-  const int elements = static_cast<int>(str.integer_in("elements", std::nullopt, 1, 10'000'000));
+  st.length = str.number_key("length");
+  const int elements = static_cast<int>(str.integer_key("elements"));
   const View section = str.table("section");
   Section sec;
   if (section.present()) {
@@ -1070,7 +1050,7 @@ StringSetup read_string(const View& str, BeamModel* model) {
     sec = read_section(section);
   } else {
     if (!str.has("diameter")) str.missing("diameter", " (or a [string.section] table)");
-    sec = Section::circle(0.5 * str.positive("diameter"));
+    sec = Section::circle(0.5 * str.number_key("diameter"));
   }
   const Material m = read_material(str);
   model->properties = BeamProperties::from_section(sec, m);
@@ -1082,12 +1062,10 @@ StringSetup read_string(const View& str, BeamModel* model) {
                             "(give one: stretch = tension / EA)");
   if (!has_T && !has_alpha) str.missing("tension", " (or 'string.stretch')");
   if (has_T) {
-    st.tension = str.number("tension");
-    if (!(st.tension >= 0)) str.violates("tension", "tension ≥ 0");
+    st.tension = str.number_key("tension");
     st.stretch = st.tension / EA;
   } else {
-    st.stretch = str.number("stretch");
-    if (!(st.stretch >= 0)) str.violates("stretch", "stretch ≥ 0");
+    st.stretch = str.number_key("stretch");
     st.tension = st.stretch * EA;
   }
   st.reference_length = st.length / (1 + st.stretch);
@@ -1100,7 +1078,7 @@ StringSetup read_string(const View& str, BeamModel* model) {
 
 /// A transverse unit direction (⟂ E₁), default E₂.
 Vector3 read_transverse(const View& v, const char* k) {
-  const Vector3 d = v.direction_or(k, Vector3::UnitY());
+  const Vector3 d = v.direction_key(k);
   if (std::abs(d.x()) > 1e-12)
     v.violates(k, std::string(k) + " ⟂ the string axis [1, 0, 0]");
   return d;
@@ -1110,28 +1088,26 @@ Vector3 read_transverse(const View& v, const char* k) {
 /// config file's folder.
 Excitation read_excitation(const View& v, const std::string& source) {
   Excitation e;
-  const std::string type = v.choice("type", nullptr, {"pluck", "strike", "force-file"});
+  const std::string type = v.choice_key("type");
   e.type = type == "pluck" ? Excitation::Type::kPluck
          : type == "strike" ? Excitation::Type::kStrike : Excitation::Type::kForceFile;
-  e.position = v.number_or("position", e.position);
-  if (!(e.position > 0 && e.position < 1)) v.violates("position", "0 < position < 1 (a fraction of the length)");
+  e.position = v.number_key("position");
   e.direction = read_transverse(v, "direction");
   if (e.type == Excitation::Type::kPluck) {
-    const std::string pluck = v.choice("pluck", "release", {"release", "pulse"});
+    const std::string pluck = v.choice_key("pluck");
     if (pluck == "release") {
       e.pluck = Excitation::PluckShape::kRelease;
-      e.amplitude = v.opt_positive("amplitude").value_or(e.amplitude);
+      e.amplitude = v.number_key("amplitude");
     } else {
       e.pluck = Excitation::PluckShape::kPulse;
-      e.pulse_force = v.opt_positive("pulse_force").value_or(e.pulse_force);
-      e.pulse_duration = v.opt_positive("pulse_duration").value_or(e.pulse_duration);
+      e.pulse_force = v.number_key("pulse_force");
+      e.pulse_duration = v.number_key("pulse_duration");
     }
   } else if (e.type == Excitation::Type::kStrike) {
-    e.hammer_mass = v.opt_positive("hammer_mass").value_or(e.hammer_mass);
-    e.hammer_velocity = v.opt_positive("hammer_velocity").value_or(e.hammer_velocity);
-    e.felt_stiffness = v.opt_positive("felt_stiffness").value_or(e.felt_stiffness);
-    e.felt_exponent = v.number_or("felt_exponent", e.felt_exponent);
-    if (!(e.felt_exponent >= 1)) v.violates("felt_exponent", "felt_exponent ≥ 1");
+    e.hammer_mass = v.number_key("hammer_mass");
+    e.hammer_velocity = v.number_key("hammer_velocity");
+    e.felt_stiffness = v.number_key("felt_stiffness");
+    e.felt_exponent = v.number_key("felt_exponent");
   } else {
     const auto file = v.opt_string("file");
     if (!file) v.missing("file", " (the force time series, CSV 'time,force')");
@@ -1154,17 +1130,13 @@ Losses read_losses(const View& v) {
   const char* def = v.has("t60") || v.has("t60_frequencies") ? "t60"
                   : (v.has("b1") || v.has("b2"))            ? "decay" : nullptr;
   const std::string model = v.choice("model", def, {"none", "decay", "t60", "physical"});
-  const auto non_negative = [&](const char* k, double d) {
-    const double x = v.number_or(k, d);
-    if (!(x >= 0)) v.violates(k, std::string(k) + " ≥ 0");
-    return x;
-  };
+  const auto non_negative = [&](const char* k) { return v.number_key(k); };
   if (model == "none") {
     l.model = Losses::Model::kNone;
   } else if (model == "decay") {
     l.model = Losses::Model::kDecay;
-    l.b1 = non_negative("b1", 0);
-    l.b2 = non_negative("b2", 0);
+    l.b1 = non_negative("b1");
+    l.b2 = non_negative("b2");
   } else if (model == "t60") {
     l.model = Losses::Model::kT60;
     const auto f = v.opt_numbers("t60_frequencies", 2);
@@ -1177,10 +1149,10 @@ Losses read_losses(const View& v) {
     l.t60_high = {(*f)[1], (*t)[1]};
   } else {
     l.model = Losses::Model::kPhysical;
-    l.air_density = non_negative("air_density", l.air_density);
-    l.air_viscosity = non_negative("air_viscosity", l.air_viscosity);
-    l.viscoelastic_loss = non_negative("viscoelastic_loss", l.viscoelastic_loss);
-    l.thermoelastic_loss = non_negative("thermoelastic_loss", l.thermoelastic_loss);
+    l.air_density = non_negative("air_density");
+    l.air_viscosity = non_negative("air_viscosity");
+    l.viscoelastic_loss = non_negative("viscoelastic_loss");
+    l.thermoelastic_loss = non_negative("thermoelastic_loss");
   }
   library_check(v.where(), [&] { l.validate(); });
   return l;

@@ -198,7 +198,7 @@ constexpr ConfigKey kKeys[] = {
     // ---------------------------------------------------------------- [excitation]
     table("excitation", "How a [string] is set in motion (synth; simulate with [audio]: without [audio], simulate refuses [excitation] and [losses]). Positions are fractions of the length from the start pin."),
     choice("excitation.type", "", "pluck|strike|force-file", "The excitation."),
-    number("excitation.position", "0.12", "Where, as a fraction of the length.", 0, 1, true, true),
+    number("excitation.position", "0.12", "Where, as a fraction of the length (0 < position < 1).", 0, 1, true, true),
     vector("excitation.direction", "[0, 1, 0]", "Unit, ⟂ E₁ (a diagonal excites both planes)."),
     choice("excitation.pluck", "\"release\"", "release|pulse", "pluck: release (static deflection under a point force, released at rest) or pulse (raised-cosine force)."),
     positive("excitation.amplitude", "1e-3", "release: displacement at the point [m]."),
@@ -212,12 +212,12 @@ constexpr ConfigKey kKeys[] = {
     // ---------------------------------------------------------------- [losses]
     table("losses", "Frequency-dependent losses of a [string] (T60 is an amplitude decay of 60 dB); simulate refuses them together with [damping]."),
     choice("losses.model", "\"none\"", "none|decay|t60|physical", "decay: σ = b1 + b2 k² (k = nπ/L; Bensa et al. 2003); t60: b1, b2 from two T60s; physical: Valette–Cuesta 1/Q (`liebeam synth` only). Inferred from the keys when absent."),
-    number("losses.b1", "", "decay: b1 [1/s].", 0),
-    number("losses.b2", "", "decay: b2 [m²/s].", 0),
+    number("losses.b1", "0", "decay: b1 [1/s].", 0),
+    number("losses.b2", "0", "decay: b2 [m²/s].", 0),
     numbers("losses.t60_frequencies", "", "t60: [f1, f2] [Hz]."),
     numbers("losses.t60", "", "t60: [T1, T2] [s] (k² from the stiff-string dispersion EI k⁴ + T k² = μω²)."),
-    positive("losses.air_density", "1.2", "physical: [kg/m³]."),
-    positive("losses.air_viscosity", "1.8e-5", "physical: [Pa s]."),
+    number("losses.air_density", "1.2", "physical: [kg/m³].", 0),
+    number("losses.air_viscosity", "1.8e-5", "physical: [Pa s].", 0),
     number("losses.viscoelastic_loss", "4.5e-3", "physical: δ_ve.", 0),
     number("losses.thermoelastic_loss", "2.03e-4", "physical: the thermoelastic 1/Q.", 0),
     // ---------------------------------------------------------------- [audio]

@@ -140,16 +140,84 @@ TEST(ConfigKeys, DefaultsAreTheTablesAndTheLibrarys) {
   EXPECT_EQ(cfg.audio->normalize, ao.normalize);
   EXPECT_EQ(cfg.audio->modes, ao.modes);
   EXPECT_EQ(num("audio.modes"), ao.modes);
+  const Excitation ex;
+  ASSERT_TRUE(cfg.excitation);
+  EXPECT_EQ(cfg.excitation->position, ex.position);
+  EXPECT_EQ(num("excitation.position"), ex.position);
+  EXPECT_EQ(cfg.excitation->hammer_mass, ex.hammer_mass);
+  EXPECT_EQ(num("excitation.hammer_mass"), ex.hammer_mass);
+  EXPECT_EQ(cfg.excitation->hammer_velocity, ex.hammer_velocity);
+  EXPECT_EQ(num("excitation.hammer_velocity"), ex.hammer_velocity);
+  EXPECT_EQ(cfg.excitation->felt_stiffness, ex.felt_stiffness);
+  EXPECT_EQ(num("excitation.felt_stiffness"), ex.felt_stiffness);
+  EXPECT_EQ(cfg.excitation->felt_exponent, ex.felt_exponent);
+  EXPECT_EQ(num("excitation.felt_exponent"), ex.felt_exponent);
+  EXPECT_EQ(num("excitation.amplitude"), ex.amplitude);
+  EXPECT_EQ(num("excitation.pulse_force"), ex.pulse_force);
+  EXPECT_EQ(num("excitation.pulse_duration"), ex.pulse_duration);
+  const Losses lo;
+  EXPECT_EQ(num("losses.air_density"), lo.air_density);
+  EXPECT_EQ(num("losses.air_viscosity"), lo.air_viscosity);
+  EXPECT_EQ(num("losses.viscoelastic_loss"), lo.viscoelastic_loss);
+  EXPECT_EQ(num("losses.thermoelastic_loss"), lo.thermoelastic_loss);
+  const SimulationConfig physical = parse({"losses.model=physical"});
+  EXPECT_EQ(physical.losses.air_density, lo.air_density);
+  EXPECT_EQ(physical.losses.thermoelastic_loss, lo.thermoelastic_loss);
 }
 
-// A value just outside a listed bound is refused, naming the key — for the
-// tables whose readers take their bounds from config_keys().
+/// error_of for `text` read for `use` with `overrides`.
+std::string error_in(const std::string& text, ConfigUse use, const std::vector<std::string>& overrides) {
+  try {
+    parse_config(text, "t.toml", overrides, use);
+  } catch (const ConfigError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("unexpected: ") + e.what();
+  }
+  return "";
+}
+
+// A value just outside a listed bound is refused, naming the key: for every
+// bounded key, in some config where the key applies (the string above, a
+// built-in example, or one of a few variants that use the rarer keys).
 TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
+  struct Base {
+    std::string text;
+    ConfigUse use;
+    std::vector<std::string> extra;
+  };
+  std::vector<Base> bases{{kString, ConfigUse::kSynth, {}}};
+  for (const std::string& name : example_names())
+    for (const ConfigUse use : {ConfigUse::kSimulate, ConfigUse::kStatic, ConfigUse::kSynth})
+      bases.push_back({example_config(name), use, {}});
+  const std::string cantilever = example_config("cantilever");
+  bases.push_back({cantilever, ConfigUse::kStatic,
+                   {"beam.section={type=\"rectangle\", width=0.01, height=0.02}"}});
+  bases.push_back({cantilever, ConfigUse::kStatic,
+                   {"beam.section={type=\"explicit\", area=1e-4, I2=1e-9, I3=1e-9}"}});
+  bases.push_back({cantilever, ConfigUse::kStatic,
+                   {"beam.material={density=1000.0, young=1e6, shear_modulus=4e5}"}});
+  bases.push_back({cantilever, ConfigUse::kStatic, {"beam.shape=arc", "beam.radius=1.0"}});
+  bases.push_back({kString, ConfigUse::kSynth, {"losses.model=physical"}});
+  bases.push_back({kString, ConfigUse::kSynth, {"losses.model=decay"}});
+  bases.push_back({kString, ConfigUse::kSynth, {"excitation.type=pluck", "excitation.pluck=pulse"}});
+  bases.push_back({kString, ConfigUse::kSynth, {"excitation.type=pluck"}});
+  bases.push_back({kString, ConfigUse::kSynth, {"audio.normalize=false"}});
+  bases.push_back({kString, ConfigUse::kSynth, {"initial.mode_velocity={mode=1, amplitude=0.1}"}});
+  const auto with = [](std::string text, const std::string& from, const std::string& to) {
+    text.replace(text.find(from), from.size(), to);
+    return text;
+  };
+  bases.push_back({with(kString, "tension = 670.0", "stretch = 1e-3"), ConfigUse::kSynth, {}});
+  bases.push_back({with(kString, "poisson = 0.3", "shear_modulus = 8e10"), ConfigUse::kSynth, {}});
+  for (const char* section : {"{type=\"circle\", radius=5e-4}",
+                              "{type=\"rectangle\", width=1e-3, height=1e-3}",
+                              "{type=\"explicit\", area=1e-6, I2=1e-13, I3=1e-13}"})
+    bases.push_back({with(kString, "diameter = 1e-3\n", ""), ConfigUse::kSynth,
+                     {std::string("string.section=") + section}});
   int checked = 0;
   for (const ConfigKey& k : config_keys()) {
     const std::string path(k.path);
-    const std::string table = path.substr(0, path.find('.'));
-    if (table != "integrator" && table != "static" && table != "output" && table != "audio") continue;
     if (k.type != ConfigKey::Type::kNumber && k.type != ConfigKey::Type::kInteger) continue;
     const bool integer = k.type == ConfigKey::Type::kInteger;
     const auto text = [&](double x) {
@@ -161,15 +229,22 @@ TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
     if (std::isfinite(k.min)) outside.push_back(k.min_open ? k.min : (integer ? k.min - 1 : std::nextafter(k.min, -INFINITY)));
     if (std::isfinite(k.max)) outside.push_back(k.max_open ? k.max : (integer ? k.max + 1 : std::nextafter(k.max, INFINITY)));
     for (const double x : outside) {
-      std::vector<std::string> set{path + "=" + text(x)};
-      if (path == "audio.gain") set.push_back("audio.normalize=false");  // gain's only use
-      const std::string e = error_of(set);
-      EXPECT_NE(e.find(path), std::string::npos) << path << " = " << text(x) << ": " << e;
-      EXPECT_NE(e.find("violates"), std::string::npos) << path << " = " << text(x) << ": " << e;
+      std::string last;
+      bool refused = false;
+      for (const Base& b : bases) {
+        std::vector<std::string> set = b.extra;
+        set.push_back(path + "=" + text(x));
+        last = error_in(b.text, b.use, set);
+        if (last.find(path) != std::string::npos && last.find("violates") != std::string::npos) {
+          refused = true;
+          break;
+        }
+      }
+      EXPECT_TRUE(refused) << path << " = " << text(x) << " is not refused by its bound; last: " << last;
       ++checked;
     }
   }
-  EXPECT_GT(checked, 15);
+  EXPECT_GT(checked, 60);
 }
 
 }  // namespace
