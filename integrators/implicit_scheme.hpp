@@ -117,40 +117,27 @@ namespace liebeam {
 template <typename Map>
 class ImplicitBeamLagrangian {
  public:
-  ImplicitBeamLagrangian(const Discretisation& disc, double dt) : dt_(dt) {
-    for (int a = 0; a < disc.nodes(); ++a) node_length_.push_back(disc.node_length(a));
-    for (int e = 0; e < disc.elements(); ++e) {
-      element_length_.push_back(disc.element_length(e));
-      eta0_.push_back(disc.reference_strain(e));
-    }
-    stiffness_ = disc.stiffness();
-    inertia_ = disc.inertia();
-  }
-  int nodes() const { return static_cast<int>(node_length_.size()); }
+  ImplicitBeamLagrangian(const Discretisation& disc, double dt) : dt_(dt), disc_(disc) {}
+  int nodes() const { return disc_.nodes(); }
   double dt() const { return dt_; }
 
   /// Δt m_a ½ ξ_aᵀ 𝕁 ξ_a.
   template <typename T>
   T node_term(int a, const Se3T<T>& g0, const Se3T<T>& g1) const {
-    const Vector6T<T> xi = discrete_velocity<Map, T>(g0, g1, dt_);
-    return T(0.5 * dt_ * node_length_[a]) * xi.dot(inertia_.template cast<T>().cwiseProduct(xi));
+    return T(dt_) * disc_.node_kinetic_energy<T>(a, discrete_velocity<Map, T>(g0, g1, dt_));
   }
   /// −Δt ℓ_e Φ(½(η_e(g0) + η_e(g1))).
   template <typename T>
   T element_term(int e, const Se3T<T>& g0a, const Se3T<T>& g0b, const Se3T<T>& g1a,
                  const Se3T<T>& g1b) const {
-    const double l = element_length_[e];
-    const Vector6T<T> d = T(0.5) * (discrete_strain<Map, T>(g0a, g0b, l) +
-                                    discrete_strain<Map, T>(g1a, g1b, l)) -
-                          eta0_[e].template cast<T>();
-    return T(-0.5 * dt_ * l) * d.dot(stiffness_.template cast<T>().cwiseProduct(d));
+    const Vector6T<T> eta = T(0.5) * (disc_.element_strain<Map, T>(e, g0a, g0b) +
+                                      disc_.element_strain<Map, T>(e, g1a, g1b));
+    return T(-dt_) * disc_.element_energy<T>(e, eta);
   }
 
  private:
   double dt_;
-  std::vector<double> node_length_, element_length_;
-  std::vector<Vector6> eta0_;
-  Vector6 stiffness_, inertia_;
+  Discretisation disc_;  // the one definition of strains and energies
 };
 
 /// The implicit scheme for retraction Map.

@@ -33,14 +33,8 @@ Vector6T<Jet6x6> seed(bool inner, bool outer) {
 /// three nested-Jet passes (blocks (a,a), (b,b), (a,b)).
 template <typename Map>
 Matrix12 element_hessian(const Discretisation& d, int e, const Se3& ga, const Se3& gb) {
-  const double ell = d.element_length(e);
-  const Vector6T<Jet6x6> eta0 = d.reference_strain(e).cast<Jet6x6>();
-  const Vector6& C = d.stiffness();
   auto energy = [&](const Se3T<Jet6x6>& A, const Se3T<Jet6x6>& B) {
-    const Vector6T<Jet6x6> x = discrete_strain<Map, Jet6x6>(A, B, ell) - eta0;
-    Jet6x6 V(0.0);
-    for (int i = 0; i < 6; ++i) V = V + Jet6x6(0.5 * ell * C[i]) * x[i] * x[i];
-    return V;
+    return d.element_energy<Jet6x6>(e, d.element_strain<Map, Jet6x6>(e, A, B));
   };
   const Se3T<Jet6x6> A0 = ga.cast<Jet6x6>(), B0 = gb.cast<Jet6x6>();
   auto perturbed = [](const Se3T<Jet6x6>& g, const Vector6T<Jet6x6>& eps) {

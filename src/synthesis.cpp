@@ -52,14 +52,8 @@ template <typename Map>
 Eigen::Matrix<double, 3, 12> pin_force_derivative(const Discretisation& d, const Se3& ga,
                                                   const Se3& gb) {
   const int e = d.elements() - 1;
-  const double ell = d.element_length(e);
-  const Vector6T<Jet6x6> eta0 = d.reference_strain(e).cast<Jet6x6>();
-  const Vector6& C = d.stiffness();
   auto energy = [&](const Se3T<Jet6x6>& A, const Se3T<Jet6x6>& B) {
-    const Vector6T<Jet6x6> x = discrete_strain<Map, Jet6x6>(A, B, ell) - eta0;
-    Jet6x6 V(0.0);
-    for (int i = 0; i < 6; ++i) V = V + Jet6x6(0.5 * ell * C[i]) * x[i] * x[i];
-    return V;
+    return d.element_energy<Jet6x6>(e, d.element_strain<Map, Jet6x6>(e, A, B));
   };
   Vector6T<Jet6x6> outer;
   Vector3T<Jet6x6> delta;

@@ -200,7 +200,7 @@ class BeamDiscreteLagrangian {
  public:
   /// Throws std::invalid_argument if dt ≤ 0 or if the discretisation was
   /// built for another retraction (its η0 would be inconsistent with Map).
-  BeamDiscreteLagrangian(const Discretisation& disc, double dt) : dt_(dt) {
+  BeamDiscreteLagrangian(const Discretisation& disc, double dt) : dt_(dt), disc_(disc) {
     if (!(std::isfinite(dt) && dt > 0)) {
       std::ostringstream os;
       os << "BeamDiscreteLagrangian: dt = " << dt << " violates dt > 0";
@@ -210,36 +210,22 @@ class BeamDiscreteLagrangian {
       throw std::invalid_argument(std::string("BeamDiscreteLagrangian<") + Map::kName +
                                   ">: discretisation map = " + to_string(disc.map()) +
                                   " violates map = " + Map::kName);
-    node_length_.resize(disc.nodes());
-    for (int a = 0; a < disc.nodes(); ++a) node_length_[a] = disc.node_length(a);
-    element_length_.resize(disc.elements());
-    eta0_.resize(disc.elements());
-    for (int e = 0; e < disc.elements(); ++e) {
-      element_length_[e] = disc.element_length(e);
-      eta0_[e] = disc.reference_strain(e);
-    }
-    stiffness_ = disc.stiffness();
-    inertia_ = disc.inertia();
   }
 
-  int nodes() const { return static_cast<int>(node_length_.size()); }
+  int nodes() const { return disc_.nodes(); }
   double dt() const { return dt_; }
 
   /// Δt m_a ½ ξ_aᵀ 𝕁 ξ_a.
   template <typename T>
   T node_term(int a, const Se3T<T>& g0, const Se3T<T>& g1) const {
-    const Vector6T<T> xi = discrete_velocity<Map, T>(g0, g1, dt_);
-    return T(0.5 * dt_ * node_length_[a]) * xi.dot(inertia_.template cast<T>().cwiseProduct(xi));
+    return T(dt_) * disc_.node_kinetic_energy<T>(a, discrete_velocity<Map, T>(g0, g1, dt_));
   }
 
   /// −Δt ℓ_e ½ (η_e − η0_e)ᵀ ℂ (η_e − η0_e), η_e from g^j only.
   template <typename T>
   T element_term(int e, const Se3T<T>& g0a, const Se3T<T>& g0b, const Se3T<T>& /*g1a*/,
                  const Se3T<T>& /*g1b*/) const {
-    const Vector6T<T> d =
-        discrete_strain<Map, T>(g0a, g0b, element_length_[e]) - eta0_[e].template cast<T>();
-    return T(-0.5 * dt_ * element_length_[e]) *
-           d.dot(stiffness_.template cast<T>().cwiseProduct(d));
+    return T(-dt_) * disc_.element_energy<T>(e, disc_.element_strain<Map, T>(e, g0a, g0b));
   }
 
   /// The whole L_d (global form): Σ node_term + Σ element_term.
@@ -254,9 +240,7 @@ class BeamDiscreteLagrangian {
 
  private:
   double dt_;
-  std::vector<double> node_length_, element_length_;
-  std::vector<Vector6> eta0_;
-  Vector6 stiffness_, inertia_;
+  Discretisation disc_;  // the one definition of strains and energies
 };
 
 // ============================================================================

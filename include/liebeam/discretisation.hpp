@@ -60,6 +60,30 @@ class Discretisation {
     const Vector6 d = eta - reference_strain_[e];
     return 0.5 * element_length(e) * d.dot(stiffness().cwiseProduct(d));
   }
+
+  // The element strain and energy and the node kinetic energy for any
+  // scalar (ceres::Jet: residuals, Jacobians, Hessians). These are the one
+  // definition the discrete Lagrangians (discrete_lagrangian.hpp, the
+  // implicit scheme's), the linearised stiffness (modes.cpp) and the
+  // synthesis' pin forces (synthesis.cpp) evaluate; the hand-derived scheme
+  // kernels are tested against them.
+
+  /// η_e = τ⁻¹(g_a⁻¹ g_b)/ℓ_e for the poses (g_a, g_b) of element e's nodes.
+  template <typename Map, typename T>
+  Vector6T<T> element_strain(int e, const Se3T<T>& ga, const Se3T<T>& gb) const {
+    return discrete_strain<Map, T>(ga, gb, element_length(e));
+  }
+  /// ℓ_e Φ(η) = ℓ_e ½ (η − η0_e)ᵀ ℂ (η − η0_e).
+  template <typename T>
+  T element_energy(int e, const Vector6T<T>& eta) const {
+    const Vector6T<T> d = eta - reference_strain_[e].template cast<T>();
+    return T(0.5 * element_length(e)) * d.dot(stiffness().template cast<T>().cwiseProduct(d));
+  }
+  /// m_a ½ ξᵀ 𝕁 ξ, m_a the node's lumped length.
+  template <typename T>
+  T node_kinetic_energy(int a, const Vector6T<T>& xi) const {
+    return T(0.5 * node_length(a)) * xi.dot(inertia().template cast<T>().cwiseProduct(xi));
+  }
   /// Σ_a m_a ½ ξ_aᵀ 𝕁 ξ_a.
   double kinetic_energy(const std::vector<Vector6>& xi) const;
   /// Σ_e ℓ_e Φ(η_e(g)).
