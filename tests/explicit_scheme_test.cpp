@@ -1,180 +1,40 @@
-// The explicit scheme against closed forms: rigid motions, momentum balance
-// under dead loads, supports, energy balance with work, the time-averaged
-// cantilever deflection, the stable-time-step estimate, and failure reports.
+// What only the explicit scheme has: its native node solver against Ceres's
+// TinySolver, its stable-time-step estimate (with Kelvin–Voigt damping too),
+// the relative equilibrium of a spun bar from its second-order start, the
+// time-averaged cantilever deflection, and failure reports. What every
+// scheme promises (momentum maps, energy, supports, driven ends, damping,
+// loads' work) is in scheme_conformance_test.cpp.
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <numbers>
 #include <utility>
 #include <vector>
 
 #include "integrators/explicit_scheme.hpp"
 #include "liebeam/integrator.hpp"
 #include "testing/beams.hpp"
+#include "testing/scheme_fixtures.hpp"
 
 namespace liebeam {
 namespace {
 
+using testing::AxialChain;
+using testing::map_name;
 using testing::random_curved_beam;
 using testing::run_steps;
 using testing::spaghetti_properties;
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-
 class ExplicitScheme_ : public ::testing::TestWithParam<RetractionKind> {
  protected:
   IntegratorOptions options(double dt) const {
-    IntegratorOptions o;
-    o.map = GetParam();
-    o.dt = dt;
-    return o;
+    return testing::scheme_options(Scheme::kExplicit, GetParam(), dt);
   }
 };
-
-std::string map_name(const ::testing::TestParamInfo<RetractionKind>& info) {
-  return to_string(info.param);
-}
-
-BeamModel straight_beam(int elements, double length = 10) {
-  BeamModel m;
-  m.reference = ReferenceShape::straight(Vector3(1, 2, 3), Vector3(1, 1, 0), length, elements);
-  m.properties = spaghetti_properties();
-  return m;
-}
-
-// An unstressed beam moving with a uniform velocity translates rigidly:
-// r_a(t) = r_a(0) + v t, R_a(t) = R_a(0), whatever the map.
-TEST_P(ExplicitScheme_, UniformVelocityIsAnExactRigidTranslation) {
-  const BeamModel m = straight_beam(6);
-  InitialConditions ic;
-  ic.velocity = Vector3(0.3, -1.2, 2.0);
-  auto integrator = make_integrator(m, ic, options(1e-3));
-  const int steps = 1000;
-  for (int k = 0; k < steps; ++k) integrator->step();
-  const double t = integrator->time();
-  // Round-off only: a few ε per step (strains of ~ε excite ~ε stresses).
-  const double tol = 10 * steps * kEps;
-  for (int a = 0; a < m.nodes(); ++a) {
-    const Se3& g0 = m.reference.poses[a];
-    const Se3& g = integrator->poses()[a];
-    EXPECT_LT((g.r - (g0.r + ic.velocity * t)).norm(), tol * (g0.r.norm() + ic.velocity.norm() * t));
-    EXPECT_LT((g.R - g0.R).cwiseAbs().maxCoeff(), tol);
-  }
-  EXPECT_LT(integrator->diagnostics().potential, 1e-20);
-}
-
-// Dead loads: the discrete momentum balance is exact,
-//   J_lin^{k} = J_lin^0 + Σ_j Δt F,   J_ang^{k} = J_ang^0 + Σ_j Δt r_a^j × F
-// (DEP summed with Ad*: the stresses cancel by invariance).
-TEST_P(ExplicitScheme_, DeadForceChangesMomentumByItsImpulse) {
-  auto beam = random_curved_beam(3, 6);
-  const Vector3 F(0.5, -2.0, 1.0);
-  const int node = 2;
-  beam.model.loads.push_back(Load{Load::Kind::kForce, node, F, TimeProfile::constant()});
-  auto integrator = make_integrator(beam.model, beam.initial, options(1e-3));
-  const Vector6 J0 = integrator->diagnostics().momentum;
-  Vector3 angular_impulse = Vector3::Zero();
-  const int steps = 5000;
-  for (int k = 0; k < steps; ++k) {
-    angular_impulse += 1e-3 * integrator->poses()[node].r.cross(F);
-    integrator->step();
-  }
-  const Vector6 J = integrator->diagnostics().momentum;
-  const Vector3 linear_impulse = steps * 1e-3 * F;
-  EXPECT_LT((J.tail<3>() - J0.tail<3>() - linear_impulse).norm(),
-            1e-12 * (J0.tail<3>().norm() + linear_impulse.norm()));
-  EXPECT_LT((J.head<3>() - J0.head<3>() - angular_impulse).norm(),
-            1e-12 * (J0.head<3>().norm() + angular_impulse.norm()));
-}
-
-// Gravity on a free beam: linear momentum grows by M g t exactly.
-TEST_P(ExplicitScheme_, GravityChangesLinearMomentumByMassTimesG) {
-  auto beam = random_curved_beam(5, 6);
-  const Vector3 gacc(0, 0, -9.81);
-  beam.model.loads.push_back(Load{Load::Kind::kGravity, 0, gacc, TimeProfile::constant()});
-  auto integrator = make_integrator(beam.model, beam.initial, options(1e-3));
-  const Vector3 p0 = integrator->diagnostics().momentum.tail<3>();
-  for (int k = 0; k < 2000; ++k) integrator->step();
-  const double mass = beam.model.properties.inertia[3] * beam.model.reference.length();
-  const Vector3 expected = p0 + mass * gacc * integrator->time();
-  EXPECT_LT((integrator->diagnostics().momentum.tail<3>() - expected).norm(),
-            1e-12 * expected.norm());
-}
-
-// Distributed dead loads (lumped m_a q, m_a μ): the momentum balance is exact,
-//   J_lin = J_lin⁰ + Σ_j Δt q L,   J_ang = J_ang⁰ + Σ_j Δt Σ_a m_a (r_a^j × q + μ),
-// and their work closes the energy balance.
-TEST_P(ExplicitScheme_, DistributedForceAndMomentChangeMomentumByTheirImpulse) {
-  auto beam = random_curved_beam(13, 6);
-  const Vector3 q(0.2, -0.5, 0.3), mu(0.1, 0.2, -0.3);
-  beam.model.loads.push_back(Load{Load::Kind::kDistributedForce, 0, q, TimeProfile::constant()});
-  beam.model.loads.push_back(Load{Load::Kind::kDistributedMoment, 0, mu, TimeProfile::constant()});
-  auto integrator = make_integrator(beam.model, beam.initial, options(1e-3));
-  const Diagnostics d0 = integrator->diagnostics();
-  const Discretisation& disc = integrator->discretisation();
-  const double L = beam.model.reference.length();
-  Vector3 angular_impulse = Vector3::Zero();
-  const int steps = 3000;
-  for (int k = 0; k < steps; ++k) {
-    for (int a = 0; a < disc.nodes(); ++a)
-      angular_impulse += 1e-3 * disc.node_length(a) * (integrator->poses()[a].r.cross(q) + mu);
-    integrator->step();
-  }
-  const Diagnostics d = integrator->diagnostics();
-  const Vector3 linear_impulse = steps * 1e-3 * L * q;
-  EXPECT_LT((d.momentum.tail<3>() - d0.momentum.tail<3>() - linear_impulse).norm(),
-            1e-12 * (d0.momentum.tail<3>().norm() + linear_impulse.norm()));
-  EXPECT_LT((d.momentum.head<3>() - d0.momentum.head<3>() - angular_impulse).norm(),
-            1e-12 * (d0.momentum.head<3>().norm() + angular_impulse.norm()));
-  EXPECT_GT(std::abs(d.external_work), 1.0);
-  EXPECT_LT(std::abs(d.total() - d0.total()), 1e-3 * (d.kinetic + d.potential));
-}
-
-// Supports: a pinned node keeps its position exactly; a clamped node its pose.
-TEST_P(ExplicitScheme_, SupportsHoldTheirNodes) {
-  auto beam = random_curved_beam(11, 6);
-  beam.model.start = Support::kPinned;
-  beam.model.end = Support::kClamped;
-  auto integrator = make_integrator(beam.model, beam.initial, options(1e-3));
-  for (int k = 0; k < 2000; ++k) integrator->step();
-  const Se3& g0 = beam.model.reference.poses.front();
-  const Se3& gN = beam.model.reference.poses.back();
-  EXPECT_EQ(integrator->poses().front().r, g0.r);
-  EXPECT_GT((integrator->poses().front().R - g0.R).norm(), 1e-3);  // it does rotate
-  EXPECT_LT(orthonormality_error(integrator->poses().front().R), 1e-14);
-  EXPECT_EQ(integrator->poses().back().r, gN.r);
-  EXPECT_EQ(integrator->poses().back().R, gN.R);
-  EXPECT_GT((integrator->poses()[3].r - beam.model.reference.poses[3].r).norm(), 1e-3);
-}
-
-// Pinned end, gravity and a ramped tip force: the energy balance
-// K + V − W_ext stays bounded with an O(Δt²) error and does not drift.
-TEST_P(ExplicitScheme_, EnergyBalanceWithPinnedEndAndLoads) {
-  double max_err[2];
-  for (int k = 0; k < 2; ++k) {
-    BeamModel m = straight_beam(8);
-    m.start = Support::kPinned;
-    m.loads.push_back(Load{Load::Kind::kGravity, 0, Vector3(0, 0, -1), TimeProfile::constant()});
-    m.loads.push_back(Load{Load::Kind::kForce, -1, Vector3(0, 3, 1), TimeProfile::ramp(0, 10)});
-    m.loads.push_back(Load{Load::Kind::kMoment, 4, Vector3(0, 0, 2),
-                           TimeProfile::table({0, 5, 10}, {0, 1, 0})});
-    const double dt = 4e-3 / (1 << k);
-    auto integrator = make_integrator(m, {}, options(dt));
-    const auto out = run_steps(*integrator, 50000L << k);
-    ASSERT_FALSE(out.result.failed) << out.result.failure;
-    const auto& mon = out.monitor;
-    EXPECT_GT(mon.last().external_work, 1.0);   // loads did work
-    EXPECT_GT(mon.reference_energy(), 10.0);    // and the beam swings
-    EXPECT_LT(mon.max_rel_error(), 1e-2);       // bounded
-    // No drift: errors late in the run are no larger than early ones.
-    EXPECT_LT(mon.mean_rel_error_last_tenth(), 1.5 * mon.mean_rel_error_first_tenth() + 1e-6);
-    max_err[k] = mon.max_rel_error();
-  }
-  EXPECT_GE(max_err[0] / max_err[1], 3.5) << max_err[0] << " " << max_err[1];
-  EXPECT_LE(max_err[0] / max_err[1], 4.5) << max_err[0] << " " << max_err[1];
-}
 
 // The native node solver (kNewton: Newton on the reduced equation (2.5)–(2.9),
 // 3×3 direct solves) and ceres::TinySolver (kCeres) solve the same equations
@@ -269,6 +129,75 @@ TEST_P(ExplicitScheme_, NativeNewtonAndTinySolverFindTheSameSteps) {
   }
 }
 
+// A bar clamped at the origin and spun about E₃ by its clamp at constant rate
+// Ω, started in the rigidly rotating, centrifugally stretched state, stays in
+// it (relative equilibrium). The state is the discrete chain's equilibrium
+//   (EA/ℓ)(r_{a+1} − 2r_a + r_{a−1}) + m_a ρA Ω² r_a = 0,   EA ε_{N−1} = m_N ρA Ω² r_N,
+// close to the continuous r(s) = sin(ks)/(k cos kL), k = Ω√(ρA/EA).
+TEST_P(ExplicitScheme_, SpunBarStaysInItsRelativeEquilibrium) {
+  const int N = 10;
+  const double L = 10, Omega = 3;
+  BeamModel m;
+  m.reference = ReferenceShape::straight(Vector3::Zero(), Vector3::UnitX(), L, N);
+  m.properties = spaghetti_properties();
+  m.start = Support::kClamped;
+  const double EA = m.properties.stiffness[3], rhoA = m.properties.inertia[3], ell = L / N;
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(N, N);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(N);
+  for (int i = 0; i < N; ++i) {  // unknown r_{i+1}
+    const double mass = (i == N - 1 ? 0.5 : 1.0) * ell * rhoA;
+    K(i, i) = (i == N - 1 ? -1.0 : -2.0) * EA / ell + mass * Omega * Omega;
+    if (i > 0) K(i, i - 1) = EA / ell;
+    if (i < N - 1) K(i, i + 1) = EA / ell;
+  }
+  rhs[N - 1] = -EA;  // the −1 of ε_{N−1} = (r_N − r_{N−1})/ℓ − 1
+  const Eigen::VectorXd r = K.partialPivLu().solve(rhs);
+  const double k = Omega * std::sqrt(rhoA / EA);
+  EXPECT_NEAR(r[N - 1], std::tan(k * L) / k, 1e-3 * L);  // 3 % stretch, O(ℓ²) close
+
+  // Rigid rotation by Q = exp(ΩΔt E₃^) per step: ξ_a = τ⁻¹(g_a⁻¹ Q g_a)/Δt at
+  // every step; the scheme's start π⁻ = 𝕁ξ(0) is given the matching left
+  // momentum, ξ(0) = 𝕁⁻¹ dτ⁻¹_{−Δtξ_a}ᵀ 𝕁ξ_a (π⁻ = 𝕁ξ(0) alone is a first-order
+  // start, which would launch an O(Δt) oscillation about the steady state).
+  const double dt = 1e-3;
+  const Se3 Q(so3_exp<double>(Vector3(0, 0, Omega * dt)), Vector3::Zero());
+  const Vector6& J = m.properties.inertia;
+  InitialConditions ic;
+  for (int a = 0; a <= N; ++a) {
+    const double ra = a == 0 ? 0 : r[a - 1];
+    const Se3 g(Matrix3::Identity(), Vector3(ra, 0, 0));
+    ic.poses.push_back(g);
+    ic.body_twists.push_back(with_retraction(GetParam(), [&](auto map) -> Vector6 {
+      using Map = decltype(map);
+      const Vector6 x = Map::tau_inv(Se3(g.inverse() * Q * g));
+      return Map::dtau_inv_transpose_times(Vector6(-x), Vector6(J.cwiseProduct(x) / dt))
+          .cwiseQuotient(J);
+    }));
+  }
+  const double T = 2 * std::numbers::pi / Omega;  // one revolution
+  EndMotion spin;
+  spin.rotation = Vector3(0, 0, 2 * Omega * T);  // ramp beyond the run: constant rate
+  spin.rotation_profile = TimeProfile::ramp(0, 2 * T);
+  m.start_motion = spin;
+  auto integrator = make_integrator(m, ic, options(dt));
+  double worst_radius = 0, worst_angle = 0;
+  while (integrator->time() < T - 1e-9) {
+    integrator->step();
+    const double t = integrator->time();
+    for (int a = 1; a <= N; ++a) {
+      const Vector3& p = integrator->poses()[a].r;
+      worst_radius = std::max(worst_radius, std::abs(p.head<2>().norm() - r[a - 1]));
+      const double angle = std::remainder(std::atan2(p.y(), p.x()) - Omega * t, 2 * std::numbers::pi);
+      worst_angle = std::max(worst_angle, std::abs(angle) + std::abs(p.z()));
+    }
+  }
+  // Only the O((ΩΔt)²) mismatch of the discrete centripetal term remains
+  // (measured 9e-7 with Cayley; exp is exact on rigid rotations: 3e-12).
+  EXPECT_LT(worst_radius, 1e-5) << worst_radius;
+  EXPECT_LT(worst_angle, 1e-6) << worst_angle;
+  EXPECT_LT(std::abs(integrator->diagnostics().external_work), 1e-3);
+}
+
 INSTANTIATE_TEST_SUITE_P(BothMaps, ExplicitScheme_,
                          ::testing::Values(RetractionKind::kCayley, RetractionKind::kExp),
                          map_name);
@@ -319,6 +248,35 @@ TEST(StableTimeStep, EstimateIsTheLinearStabilityLimit) {
     } else {
       // Unstable: the energy explodes (or a solve fails once it has).
       EXPECT_TRUE(out.result.failed || out.monitor.max_rel_error() > 1.0);
+    }
+  }
+}
+
+// Kelvin–Voigt tightens the explicit step to Δt ≤ √(τ² + 4/ω²) − τ, and
+// that estimate is the real limit: an axial chain with a rough velocity
+// (mostly its highest mode) stays bounded just below it and blows up above.
+TEST(StableTimeStep, KelvinVoigtEstimateIsTheLinearStabilityLimit) {
+  Damping damping;
+  damping.kelvin_voigt[3] = 0.02;  // axial only: makes the axial branch the binding one
+  const BeamModel m = AxialChain::model(damping);
+  const double undamped = stable_time_step(AxialChain::model(Damping{}));
+  const double est = stable_time_step(m);
+  EXPECT_LT(est, 0.3 * undamped);
+  InitialConditions ic;
+  for (int a = 0; a <= AxialChain::kElements; ++a)
+    ic.body_twists.push_back(twist<double>(Vector3::Zero(), Vector3(a % 2 ? 1e-3 : -1e-3, 0, 0)));
+  for (const double factor : {0.9, 1.2}) {
+    IntegratorOptions o;
+    o.dt = factor * est;
+    o.allow_unstable_time_step = true;
+    auto integrator = make_integrator(m, ic, o);
+    const auto out = run_steps(*integrator, 2000);
+    const double v = integrator->twists()[AxialChain::kElements / 2].tail<3>().norm();
+    if (factor < 1) {
+      ASSERT_FALSE(out.result.failed) << out.result.failure;
+      EXPECT_LT(v, 1e-3);
+    } else {
+      EXPECT_TRUE(out.result.failed || !(v < 1.0)) << v;
     }
   }
 }
