@@ -17,14 +17,14 @@ namespace {
 
 using testing::map_name;
 
-class EnergyMomentumDamping : public ::testing::TestWithParam<RetractionKind> {};
+class EnergyMomentumDamping : public testing::SchemeTest<Scheme::kEnergyMomentum> {};
 
 // The steel wire at Δt = 1/44100 s with both kinds of damping: every step
 // converges and K + V + D stays constant to the undamped scheme's accuracy.
 TEST_P(EnergyMomentumDamping, SteelWireBalanceIsExact) {
   auto wire = testing::steel_wire();
   wire.model.damping = testing::damping_of(1e-6, 20);
-  IntegratorOptions o = testing::scheme_options(Scheme::kEnergyMomentum, GetParam(), 1.0 / 44100);
+  IntegratorOptions o = options(1.0 / 44100);
   o.tolerance = 1e-13;
   auto integrator = make_integrator(wire.model, wire.initial, o);
   const testing::Balance b = testing::run_balance(*integrator, 2000);

@@ -13,6 +13,7 @@
 #include "liebeam/integrator.hpp"
 #include "testing/beams.hpp"
 #include "testing/random.hpp"
+#include "testing/scheme_fixtures.hpp"
 #include "testing/steel_wire.hpp"
 
 namespace liebeam {
@@ -21,20 +22,9 @@ namespace {
 using testing::random_curved_beam;
 using testing::run_steps;
 
-class EnergyMomentum : public ::testing::TestWithParam<RetractionKind> {
- protected:
-  IntegratorOptions options(double dt) const {
-    IntegratorOptions o;
-    o.scheme = Scheme::kEnergyMomentum;
-    o.map = GetParam();
-    o.dt = dt;
-    return o;
-  }
-};
+using testing::map_name;
 
-std::string map_name(const ::testing::TestParamInfo<RetractionKind>& info) {
-  return to_string(info.param);
-}
+class EnergyMomentum : public testing::SchemeTest<Scheme::kEnergyMomentum> {};
 
 TEST_P(EnergyMomentum, FreeFlightConservesEnergyAndMomentum) {
   auto beam = random_curved_beam(7, 6);
@@ -53,30 +43,12 @@ TEST_P(EnergyMomentum, FreeFlightConservesEnergyAndMomentum) {
   EXPECT_LE(m.linear_max_abs_change(), 1e-12 * J0.tail<3>().norm());
 }
 
-/// Distance between two configurations: max over nodes of |Δr| + ℓ|log(R₁ᵀR₂)|.
-double distance(const std::vector<Se3>& a, const std::vector<Se3>& b, double ell) {
-  double d = 0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    d = std::max(d, (a[i].r - b[i].r).norm() +
-                        ell * so3_log<double>(Matrix3(a[i].R.transpose() * b[i].R)).norm());
-  return d;
-}
-
 // Second order: the error at T against a run with a 16 times smaller step
 // falls by 4 when Δt halves.
 TEST_P(EnergyMomentum, TrajectoryIsSecondOrder) {
   auto beam = random_curved_beam(19, 3, 1.0);
-  const double T = 0.064;
-  auto final_poses = [&](double dt) {
-    auto integrator = make_integrator(beam.model, beam.initial, options(dt));
-    const long steps = std::lround(T / dt);
-    for (long k = 0; k < steps; ++k) integrator->step();
-    return integrator->poses();
-  };
-  const double dt0 = 2e-3;
-  const auto ref = final_poses(dt0 / 64);
-  double err[3];
-  for (int k = 0; k < 3; ++k) err[k] = distance(final_poses(dt0 / (1 << k)), ref, 1.25);
+  const std::vector<double> err = testing::refinement_errors(
+      beam.model, beam.initial, options(2e-3), /*T=*/0.064, /*dt0=*/2e-3, 3, 64, 1.25);
   const double order1 = std::log2(err[0] / err[1]), order2 = std::log2(err[1] / err[2]);
   std::cout << "[ order    ] " << to_string(GetParam()) << ": errors " << err[0] << ", " << err[1]
             << ", " << err[2] << "; orders " << order1 << ", " << order2 << "\n";
@@ -168,24 +140,13 @@ TEST_P(EnergyMomentum, SupportsHoldTheirNodesAndEnergyStaysExact) {
 // tolerance with W = Σ F·(r − r₀) measured here from the positions alone, and
 // the linear momentum grows by the impulse (F + M g) t exactly.
 TEST_P(EnergyMomentum, DeadLoadsBalanceEnergyWithTheirWorkAndMomentumWithTheirImpulse) {
-  auto beam = random_curved_beam(5, 6);
-  const Vector3 F(0.5, -2.0, 1.0), gacc(0, 0, -9.81);
-  const int node = 2;
-  beam.model.loads.push_back(Load{Load::Kind::kForce, node, F, TimeProfile::constant()});
-  beam.model.loads.push_back(Load{Load::Kind::kGravity, 0, gacc, TimeProfile::constant()});
-  auto integrator = make_integrator(beam.model, beam.initial, options(1e-3));
+  const testing::DeadLoadedBeam loaded = testing::dead_loaded_beam();
+  const Vector3 F = loaded.force, gacc = loaded.gravity;
+  auto integrator = make_integrator(loaded.beam.model, loaded.beam.initial, options(1e-3));
   const Discretisation& d = integrator->discretisation();
   const std::vector<Se3> g0 = integrator->poses();
   const Diagnostics D0 = integrator->diagnostics();
-  auto work = [&] {
-    double W = 0;
-    for (int a = 0; a < d.nodes(); ++a) {
-      const Vector3 dr = integrator->poses()[a].r - g0[a].r;
-      W += (d.node_length(a) * d.inertia()[3] * gacc).dot(dr);
-      if (a == node) W += F.dot(dr);
-    }
-    return W;
-  };
+  auto work = [&] { return loaded.work(d, g0, integrator->poses()); };
   double max_err = 0, max_energy = 0;
   for (int k = 0; k < 2000; ++k) {
     integrator->step();
@@ -197,7 +158,7 @@ TEST_P(EnergyMomentum, DeadLoadsBalanceEnergyWithTheirWorkAndMomentumWithTheirIm
   }
   EXPECT_GT(std::abs(work()), 1.0);  // the loads did work
   EXPECT_LT(max_err, 1e-12 * max_energy);
-  const double mass = d.inertia()[3] * beam.model.reference.length();
+  const double mass = d.inertia()[3] * loaded.beam.model.reference.length();
   const Vector3 p = integrator->diagnostics().momentum.tail<3>();
   const Vector3 expected = D0.momentum.tail<3>() + (F + mass * gacc) * integrator->time();
   EXPECT_LT((p - expected).norm(), 1e-12 * expected.norm());

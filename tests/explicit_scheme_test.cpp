@@ -29,12 +29,7 @@ using testing::random_curved_beam;
 using testing::run_steps;
 using testing::spaghetti_properties;
 
-class ExplicitScheme_ : public ::testing::TestWithParam<RetractionKind> {
- protected:
-  IntegratorOptions options(double dt) const {
-    return testing::scheme_options(Scheme::kExplicit, GetParam(), dt);
-  }
-};
+class ExplicitScheme_ : public testing::SchemeTest<Scheme::kExplicit> {};
 
 // The native node solver (kNewton: Newton on the reduced equation (2.5)–(2.9),
 // 3×3 direct solves) and ceres::TinySolver (kCeres) solve the same equations

@@ -413,21 +413,13 @@ TEST_P(SchemeConformance, DrivenEndsFollowTheirMotionAndTheirWorkClosesTheBalanc
   }
 }
 
-/// Distance between two configurations: max over nodes of |Δr| + ℓ|log(R₁ᵀR₂)|.
-double distance(const std::vector<Se3>& a, const std::vector<Se3>& b, double ell) {
-  double d = 0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    d = std::max(d, (a[i].r - b[i].r).norm() +
-                        ell * so3_log<double>(Matrix3(a[i].R.transpose() * b[i].R)).norm());
-  return d;
-}
-
 // Second order with a driven clamp and a driven pin: the error at T against
 // a run at Δt/32 falls by at least 4 when Δt halves, over the two finer
 // refinements, and by less than 2^2.5 over the finest (the explicit scheme,
 // whose Δt = 1e-2 is near its stability limit, converges faster than Δt²
-// before its asymptotic range; exp's clamped run wobbles to 2.28). The driver is a sine sampled at knots every 0.02 s, a multiple of every
-// Δt, so all runs see the same motion (Δt is fixed by the knots).
+// before its asymptotic range; exp's clamped run wobbles to 2.28). The
+// driver is a sine sampled at knots every 0.02 s, a multiple of every Δt,
+// so all runs see the same motion (Δt is fixed by the knots).
 TEST_P(SchemeConformance, DrivenTrajectoriesAreSecondOrder) {
   std::vector<double> t, s;
   for (int k = 0; k <= 25; ++k) {
@@ -443,17 +435,8 @@ TEST_P(SchemeConformance, DrivenTrajectoriesAreSecondOrder) {
     EndMotion motion = drive;
     if (support == Support::kPinned) motion.rotation.setZero();
     const BeamModel m = testing::driven_beam(support, motion);
-    const double T = 0.5;
-    auto final_poses = [&](double dt) {
-      auto integrator = make_integrator(m, {}, options(dt));
-      const long steps = std::lround(T / dt);
-      for (long k = 0; k < steps; ++k) integrator->step();
-      return integrator->poses();
-    };
-    const double dt0 = 1e-2;
-    const auto ref = final_poses(dt0 / 32);
-    double err[4];
-    for (int k = 0; k < 4; ++k) err[k] = distance(final_poses(dt0 / (1 << k)), ref, 1.25);
+    const std::vector<double> err =
+        testing::refinement_errors(m, {}, options(1e-2), /*T=*/0.5, /*dt0=*/1e-2, 4, 32, 1.25);
     const double order2 = std::log2(err[1] / err[2]), order3 = std::log2(err[2] / err[3]);
     std::cout << "[ order    ] " << label() << " " << to_string(support) << ": errors " << err[0]
               << ", " << err[1] << ", " << err[2] << ", " << err[3] << "; orders "
@@ -697,24 +680,11 @@ TEST_P(SchemeConformance, DeadLoadsChangeTheMomentumByTheirImpulse) {
 // ends), in every scheme; K + V − W is conserved, exactly (energy–momentum)
 // or bounded at O(Δt²) (variational).
 TEST_P(SchemeConformance, DeadLoadsWorkIsTheDropOfTheirPotential) {
-  auto beam = random_curved_beam(5, 6);
-  const Vector3 F(0.5, -2.0, 1.0), gacc(0, 0, -9.81);
-  const int node = 2;
-  beam.model.loads.push_back(Load{Load::Kind::kForce, node, F, TimeProfile::constant()});
-  beam.model.loads.push_back(Load{Load::Kind::kGravity, 0, gacc, TimeProfile::constant()});
+  const testing::DeadLoadedBeam loaded = testing::dead_loaded_beam();
   const double dt = energy_dt(1e-3);
-  auto integrator = make_integrator(beam.model, beam.initial, options(dt));
-  const Discretisation& d = integrator->discretisation();
+  auto integrator = make_integrator(loaded.beam.model, loaded.beam.initial, options(dt));
   const std::vector<Se3> g0 = integrator->poses();
-  auto work = [&] {
-    double W = 0;
-    for (int a = 0; a < d.nodes(); ++a) {
-      const Vector3 dr = integrator->poses()[a].r - g0[a].r;
-      W += (d.node_length(a) * d.inertia()[3] * gacc).dot(dr);
-      if (a == node) W += F.dot(dr);
-    }
-    return W;
-  };
+  auto work = [&] { return loaded.work(integrator->discretisation(), g0, integrator->poses()); };
   double work_error = 0, max_work = 0, W_prev = 0;
   const Balance b = run_balance(*integrator, std::lround(2 / dt), [&] {
     const double W = work();

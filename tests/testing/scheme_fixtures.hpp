@@ -11,8 +11,10 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "liebeam/beam_model.hpp"
+#include "liebeam/discretisation.hpp"
 #include "liebeam/integrator.hpp"
 #include "testing/beams.hpp"
 
@@ -112,6 +114,33 @@ inline double measured_decay_rate(Integrator& integrator, int node, double durat
   return -(n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
+/// A free random curved beam under two dead loads: a point force at a node
+/// and gravity.
+struct DeadLoadedBeam {
+  RandomBeam beam;
+  Vector3 force{0.5, -2.0, 1.0}, gravity{0, 0, -9.81};
+  int node = 2;
+  /// Their work from poses g0 to g, the drop of their potential:
+  /// W = Σ_a (m_a ρA g + F δ_a,node)·(r_a − r_a⁰).
+  double work(const Discretisation& d, const std::vector<Se3>& g0, const std::vector<Se3>& g) const {
+    double W = 0;
+    for (int a = 0; a < d.nodes(); ++a) {
+      const Vector3 dr = g[a].r - g0[a].r;
+      W += (d.node_length(a) * d.inertia()[3] * gravity).dot(dr);
+      if (a == node) W += force.dot(dr);
+    }
+    return W;
+  }
+};
+
+inline DeadLoadedBeam dead_loaded_beam() {
+  DeadLoadedBeam b;
+  b.beam = random_curved_beam(5, 6);
+  b.beam.model.loads.push_back(Load{Load::Kind::kForce, b.node, b.force, TimeProfile::constant()});
+  b.beam.model.loads.push_back(Load{Load::Kind::kGravity, 0, b.gravity, TimeProfile::constant()});
+  return b;
+}
+
 /// A clamp (or pin) swung sideways and turned from rest: its velocity jumps
 /// at t = 0, 1, 1.5, 2 and 3 s.
 inline EndMotion swing() {
@@ -130,6 +159,40 @@ inline BeamModel driven_beam(Support start, const EndMotion& motion) {
   m.start_motion = motion;
   return m;
 }
+
+/// Distance between two configurations: max over nodes of |Δr| + ℓ|log(R₁ᵀR₂)|.
+inline double pose_distance(const std::vector<Se3>& a, const std::vector<Se3>& b, double ell) {
+  double d = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    d = std::max(d, (a[i].r - b[i].r).norm() +
+                        ell * so3_log<double>(Matrix3(a[i].R.transpose() * b[i].R)).norm());
+  return d;
+}
+
+/// Convergence in Δt: the distances, at time T, of the runs at Δt0/2^k
+/// (k < levels) from the run at Δt0/refine, all from (model, initial) with
+/// `options` but for the step.
+inline std::vector<double> refinement_errors(const BeamModel& model, const InitialConditions& initial,
+                                             IntegratorOptions options, double T, double dt0,
+                                             int levels, int refine, double ell) {
+  auto poses_at_T = [&](double dt) {
+    options.dt = dt;
+    auto integrator = make_integrator(model, initial, options);
+    for (long k = 0, steps = std::lround(T / dt); k < steps; ++k) integrator->step();
+    return integrator->poses();
+  };
+  const std::vector<Se3> ref = poses_at_T(dt0 / refine);
+  std::vector<double> err;
+  for (int k = 0; k < levels; ++k) err.push_back(pose_distance(poses_at_T(dt0 / (1 << k)), ref, ell));
+  return err;
+}
+
+/// A suite of one scheme over the two retractions.
+template <Scheme kScheme>
+class SchemeTest : public ::testing::TestWithParam<RetractionKind> {
+ protected:
+  IntegratorOptions options(double dt) const { return scheme_options(kScheme, GetParam(), dt); }
+};
 
 /// What run_balance saw of E = K + V + D − W (Diagnostics::total) over a run.
 struct Balance {
