@@ -96,6 +96,9 @@ struct SchemeCase {
   const char* damped_drive_start_first_order = nullptr;
   LoadPoint load_point = LoadPoint::kStart;
   LinearRate linear_rate = LinearRate::kTrapezoidal;
+  /// The first refinement 10 ms/2^k → 10 ms/2^{k+1} of the driven-end runs
+  /// in the scheme's asymptotic range (k = 1: 5 → 2.5 ms).
+  int driven_asymptotic_refinement = 1;
 };
 
 std::string case_name(const ::testing::TestParamInfo<SchemeCase>& info) {
@@ -414,12 +417,11 @@ TEST_P(SchemeConformance, DrivenEndsFollowTheirMotionAndTheirWorkClosesTheBalanc
 }
 
 // Second order with a driven clamp and a driven pin: the error at T against
-// a run at Δt/32 falls by at least 4 when Δt halves, over the two finer
-// refinements, and by less than 2^2.5 over the finest (the explicit scheme,
-// whose Δt = 1e-2 is near its stability limit, converges faster than Δt²
-// before its asymptotic range; exp's clamped run wobbles to 2.28). The
-// driver is a sine sampled at knots every 0.02 s, a multiple of every Δt,
-// so all runs see the same motion (Δt is fixed by the knots).
+// a run at 10 ms/32 falls by 4 (order 2 ± 0.2) when Δt halves at the
+// scheme's first refinement in its asymptotic range, and by at least that
+// at every finer one. The driver is a sine sampled at knots every 0.02 s, a
+// multiple of every Δt, so all runs see the same motion (Δt is fixed by the
+// knots).
 TEST_P(SchemeConformance, DrivenTrajectoriesAreSecondOrder) {
   std::vector<double> t, s;
   for (int k = 0; k <= 25; ++k) {
@@ -437,13 +439,14 @@ TEST_P(SchemeConformance, DrivenTrajectoriesAreSecondOrder) {
     const BeamModel m = testing::driven_beam(support, motion);
     const std::vector<double> err =
         testing::refinement_errors(m, {}, options(1e-2), /*T=*/0.5, /*dt0=*/1e-2, 4, 32, 1.25);
-    const double order2 = std::log2(err[1] / err[2]), order3 = std::log2(err[2] / err[3]);
+    double order[3];
+    for (int k = 0; k < 3; ++k) order[k] = std::log2(err[k] / err[k + 1]);
     std::cout << "[ order    ] " << label() << " " << to_string(support) << ": errors " << err[0]
-              << ", " << err[1] << ", " << err[2] << ", " << err[3] << "; orders "
-              << std::log2(err[0] / err[1]) << ", " << order2 << ", " << order3 << "\n";
-    EXPECT_GT(order2, 1.8) << to_string(support);
-    EXPECT_GT(order3, 1.8) << to_string(support);
-    EXPECT_LT(order3, 2.5) << to_string(support);
+              << ", " << err[1] << ", " << err[2] << ", " << err[3] << "; orders " << order[0]
+              << ", " << order[1] << ", " << order[2] << "\n";
+    const int first = scheme().driven_asymptotic_refinement;
+    EXPECT_NEAR(order[first], 2.0, 0.2) << to_string(support);
+    for (int k = first + 1; k < 3; ++k) EXPECT_GT(order[k], 1.8) << to_string(support);
   }
 }
 
@@ -751,8 +754,11 @@ std::vector<SchemeCase> both_maps(SchemeCase c) {
   return out;
 }
 
+// The explicit scheme's 10 ms is near its stability limit on the driven
+// beam; it converges faster than Δt² down to 2.5 ms (orders 2.6, 2.3–2.4).
 const SchemeCase kExplicit{.scheme = Scheme::kExplicit,
-                           .linear_rate = LinearRate::kExplicitCharacteristic};
+                           .linear_rate = LinearRate::kExplicitCharacteristic,
+                           .driven_asymptotic_refinement = 2};
 const SchemeCase kImplicit{.scheme = Scheme::kImplicit,
                            .dt_factor = 5,
                            .long_run_share = 0.1,
