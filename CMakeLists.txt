@@ -65,6 +65,8 @@ target_include_directories(liebeam
   PRIVATE
     ${PROJECT_SOURCE_DIR}
     ${PROJECT_BINARY_DIR}/generated)
+# Ceres is PUBLIC: two public headers need it, discrete_lagrangian.hpp (the
+# generic stepper solves with Ceres) and autodiff.hpp (ceres::Jet).
 target_link_libraries(liebeam
   PUBLIC Eigen3::Eigen Ceres::ceres
   PRIVATE tomlplusplus::tomlplusplus SndFile::sndfile)

@@ -59,15 +59,15 @@ double abs_value(const T& x) {
 /// Ad_g ξ = (R ω, R v + r × R ω).
 template <typename T>
 Vector6T<T> adjoint_action(const Se3T<T>& g, const Vector6T<T>& xi) {
-  const Vector3T<T> Rw = g.R * xi.template head<3>();
-  return twist<T>(Rw, Vector3T<T>(g.R * xi.template tail<3>() + g.r.cross(Rw)));
+  const Vector3T<T> Rw = g.R * angular(xi);
+  return twist<T>(Rw, Vector3T<T>(g.R * linear(xi) + g.r.cross(Rw)));
 }
 
 /// m̃ with ad_εᵀ m = m̃ ε: [[m_ω^, m_v^], [m_v^, 0]].
 inline Matrix6 coadjoint_matrix(const Vector6& m) {
   Matrix6 out;
-  const Matrix3 Mv = hat3<double>(Vector3(m.tail<3>()));
-  out.topLeftCorner<3, 3>() = hat3<double>(Vector3(m.head<3>()));
+  const Matrix3 Mv = hat3<double>(Vector3(linear(m)));
+  out.topLeftCorner<3, 3>() = hat3<double>(Vector3(angular(m)));
   out.topRightCorner<3, 3>() = Mv;
   out.bottomLeftCorner<3, 3>() = Mv;
   out.bottomRightCorner<3, 3>().setZero();
@@ -472,7 +472,7 @@ Vector3T<T> load_arm(const Vector6T<T>& zeta) {
     return T(0.5) * CayleyMap::tau<T>(zeta).r;
   } else {
     // t − v = (b W + c W²) v = ω × (b v + c ω × v).
-    const Vector3T<T> w = zeta.template head<3>(), v = zeta.template tail<3>();
+    const Vector3T<T> w = angular(zeta), v = linear(zeta);
     const auto k = detail::so3_coefficients(T(w.squaredNorm()));
     return k.b * v + k.c * w.cross(v);
   }
@@ -492,7 +492,7 @@ Eigen::Matrix<double, 3, 6> load_arm_jacobian(const Vector6& zeta, const Vector3
   } else {
     // s = b v + c ω×v: ∂s/∂ω = 2(b' v + c' ω×v)ωᵀ − c v^, ∂s/∂v = b I + c ω^,
     // b' = q₂ − c/2, c' = −q₃ (derivatives in θ²).
-    const Vector3 w = zeta.head<3>(), v = zeta.tail<3>();
+    const Vector3 w = angular(zeta), v = linear(zeta);
     const auto k = detail::so3_coefficients(w.squaredNorm());
     const double db = k.q2 - 0.5 * k.c, dc = -k.q3;
     Eigen::Matrix<double, 3, 6> out;
@@ -505,8 +505,8 @@ Eigen::Matrix<double, 3, 6> load_arm_jacobian(const Vector6& zeta, const Vector3
 /// f̄ of (3.9) for the spatial load (M, F) at pose g and increment ζ.
 template <typename Map, typename T>
 Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T>& zeta) {
-  const Vector3 M = g.R.transpose() * spatial.head<3>();
-  const Vector3 F = g.R.transpose() * spatial.tail<3>();
+  const Vector3 M = g.R.transpose() * angular(spatial);
+  const Vector3 F = g.R.transpose() * linear(spatial);
   const Vector3T<T> s = load_arm<Map, T>(zeta);
   return twist<T>(Vector3T<T>(M.cast<T>() + s.cross(F.cast<T>())), F.cast<T>());
 }
@@ -529,8 +529,8 @@ Vector6T<T> node_residual(const Vector6T<T>& z, const NodeMaps<T>& maps, const V
     if (jac) {
       const Matrix6& dtau = maps.dtau;
       Matrix6 inner = coadjoint_matrix(kick) * dtau;
-      if (spatial_load.tail<3>().squaredNorm() != 0) {
-        const Vector3 F = g.R.transpose() * spatial_load.tail<3>();
+      if (linear(spatial_load).squaredNorm() != 0) {
+        const Vector3 F = g.R.transpose() * linear(spatial_load);
         inner.topRows<3>() -= dt * hat3<double>(F) * load_arm_jacobian<Map>(z, tau.r, dtau);
       }
       if (mass_damping != 0) inner -= (mass_damping * M).asDiagonal();

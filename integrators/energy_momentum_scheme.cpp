@@ -220,7 +220,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   drive_d_.assign(n, Vector3::Zero());
   for (int a = 0; a < n; ++a) {
     if (d.support(a) == Support::kClamped) xi_[a].setZero();
-    if (d.support(a) == Support::kPinned) xi_[a].tail<3>().setZero();
+    if (d.support(a) == Support::kPinned) linear(xi_[a]).setZero();
     // (3.13): a driven end starts at g(0) with the driver's mean velocity
     // over the first step (as the explicit scheme; a pin's rotation stays free).
     if ((motion_[a] = d.model().motion(a)) != nullptr) {
@@ -229,7 +229,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
       if (d.support(a) == Support::kClamped)
         xi_[a] = Map::tau_inv(Se3(g_[a].inverse() * next)) / options.dt;
       else
-        xi_[a].tail<3>() = g_[a].R.transpose() * (next.r - g_[a].r) / options.dt;
+        linear(xi_[a]) = g_[a].R.transpose() * (next.r - g_[a].r) / options.dt;
     }
     mu_[a] = d.node_length(a) * d.inertia().cwiseProduct(xi_[a]);
   }
@@ -252,7 +252,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
     free_[a] = d.support(a) == Support::kClamped ? Vector6::Zero() : row_mask(a);
     // The kinetic-energy norm of node a's rows, 𝕁^{−½}/√m_a.
     row_weight_[a] = (k_scale_ / std::sqrt(d.node_length(a))).cwiseProduct(row_mask(a));
-    weight_max_[a] << row_weight_[a].head<3>().maxCoeff(), row_weight_[a].tail<3>().maxCoeff();
+    weight_max_[a] << angular(row_weight_[a]).maxCoeff(), linear(row_weight_[a]).maxCoeff();
     mass_[a] = d.node_length(a) * d.inertia();
   }
   frames_.resize(d.elements());
@@ -336,7 +336,7 @@ void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) c
   // the rotational rows carry r × F products with |r| ~ ℓ + |h.r|.
   auto term_magnitude = [&](int a, const Vector6& F) {
     const Eigen::Vector2d& km = weight_max_[a];
-    const double fw = F.head<3>().norm(), fv = F.tail<3>().norm();
+    const double fw = angular(F).norm(), fv = linear(F).norm();
     return 0.5 * dt * (km[0] * (fw + 3 * (f.ell + f.hr_norm) * fv) + km[1] * fv);
   };
   t->elem_magnitude[e] << term_magnitude(e, out.force_a), term_magnitude(e + 1, out.force_b);
@@ -387,15 +387,15 @@ void EnergyMomentumScheme<Map>::evaluate_terms(bool jacobians, Terms* t) const {
     if (jacobians) {
       t->pin_extra[a].setZero();
       t->pin_extra[a].template topRows<3>() =
-          -detail::em::pin_arm_jacobian<Map>(zeta_[a], Vector3(r.tail<3>()));
+          -detail::em::pin_arm_jacobian<Map>(zeta_[a], Vector3(linear(r)));
     }
     // (3.10) for these rows: the translational terms times the arm |s − t|.
     const double m = d.node_length(a);
     const Vector6 M = m * d.inertia();
-    const double ks = k_scale_.head<3>().maxCoeff() / std::sqrt(m);
-    double terms = (M / dt).cwiseProduct(zeta_[a]).tail<3>().norm() + mu_[a].tail<3>().norm() +
-                   0.5 * dt * t->load_bar[a].template tail<3>().norm();
-    if (a > 0) terms += 0.5 * dt * t->force[a - 1].template tail<3>().norm();
+    const double ks = angular(k_scale_).maxCoeff() / std::sqrt(m);
+    double terms = linear((M / dt).cwiseProduct(zeta_[a])).norm() + linear(mu_[a]).norm() +
+                   0.5 * dt * linear(t->load_bar[a]).norm();
+    if (a > 0) terms += 0.5 * dt * linear(t->force[a - 1]).norm();
     if (a < N) terms += 0.5 * dt * t->force[a].template segment<3>(3).norm();
     const Vector3 arm = detail::em::load_arm<Map, double>(zeta_[a]) - Map::tau(zeta_[a]).r;
     t->magnitude[a] += ks * arm.norm() * terms;
@@ -443,7 +443,7 @@ Matrix6 EnergyMomentumScheme<Map>::tangent_jacobian(const Terms& t, int a, int b
   if (driven_pin(b)) {
     // ζ_b = (ω, v(ω)): columns chained with [I; ∂v/∂ω] (driven_pin.hpp, h = 1).
     return detail::driven_pin_columns(
-        J, detail::translation_inverse_jacobian<Map>(Vector3(zeta_[b].head<3>()), drive_d_[b]));
+        J, detail::translation_inverse_jacobian<Map>(Vector3(angular(zeta_[b])), drive_d_[b]));
   }
   return J * free_[b].asDiagonal();
 }
@@ -465,7 +465,7 @@ void EnergyMomentumScheme<Map>::set_point(std::span<const Vector6> u) {
     if (d.support(a) == Support::kClamped)
       zeta_[a] = zeta0_[a];
     else if (driven_pin(a))
-      zeta_[a] = driven_twist(a, Vector3(zeta0_[a].head<3>() + u[a].head<3>()));
+      zeta_[a] = driven_twist(a, Vector3(angular(zeta0_[a]) + angular(u[a])));
     else
       zeta_[a] = zeta0_[a] + u[a].cwiseProduct(free_[a]);
   }
@@ -518,8 +518,8 @@ bool EnergyMomentumScheme<Map>::noise_test() {
       }
     const double pose = kEps * (ell + hr);
     ulp_[b] = kEps * (zeta_[b].cwiseAbs().array() + zeta_[b].norm()).matrix();
-    ulp_[b].head<3>().array() += pose / ell;
-    ulp_[b].tail<3>().array() += pose;
+    angular(ulp_[b]).array() += pose / ell;
+    linear(ulp_[b]).array() += pose;
   }
   for (int a = 0; a < n; ++a) {
     if (d.support(a) == Support::kClamped) continue;
@@ -594,7 +594,7 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
       zeta0_[a] = Map::tau_inv(Se3(g_[a].R.transpose() * target.R,
                                    g_[a].R.transpose() * ((target.r - r0_[a]) - u_[a])));
     } else {
-      zeta0_[a] = driven_twist(a, Vector3(zeta0_[a].head<3>()));
+      zeta0_[a] = driven_twist(a, Vector3(angular(zeta0_[a])));
     }
     zeta_[a] = zeta0_[a];
   }

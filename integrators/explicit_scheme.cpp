@@ -29,8 +29,8 @@ Vector6 cayley_momentum(const Vector6& xi, const Vector6& inertia, double dt, Ma
   const Vector6 m = inertia.cwiseProduct(xi);
   const Vector6 f = CayleyMap::dtau_inv_transpose_times<double>(x, m);
   if (J) {
-    const Vector3 w = x.head<3>(), v = x.tail<3>();
-    const Vector3 mw = m.head<3>(), mv = m.tail<3>();
+    const Vector3 w = angular(x), v = linear(x);
+    const Vector3 mw = angular(m), mv = linear(m);
     const Matrix3 I = Matrix3::Identity();
     Matrix6 dx;
     dx.topLeftCorner<3, 3>() = -0.5 * hat3<double>(mw) + 0.25 * (w * mw.transpose() + w.dot(mw) * I) -
@@ -62,8 +62,8 @@ Vector6 exp_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matri
   const Vector6 m = inertia.cwiseProduct(xi);
   const Vector6 f = ExpMap::dtau_inv_transpose_times<double>(x, m);
   if (!J) return f;
-  const Vector3 w = x.head<3>(), v = x.tail<3>();
-  const Vector3 mw = m.head<3>(), mv = m.tail<3>();
+  const Vector3 w = angular(x), v = linear(x);
+  const Vector3 mw = angular(m), mv = linear(m);
   const double theta2 = w.squaredNorm();
   const auto k = detail::so3_coefficients(theta2);
   const double d = detail::so3_dinv_coefficient(theta2);
@@ -78,7 +78,7 @@ Vector6 exp_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matri
     const Matrix3 U = hat3<double>(u);
     return -0.5 * U - d * (hat3<double>(wu) + W * U) + (2 * dk.d) * w.cross(wu) * w.transpose();
   };
-  const Vector3 a = f.tail<3>();
+  const Vector3 a = linear(f);
   const Vector3 Wa = w.cross(a), Va = v.cross(a);
   const Vector3 VWa = v.cross(Wa), WVa = w.cross(Va), WWa = w.cross(Wa);
   const Vector3 WVWa = w.cross(VWa), VWWa = v.cross(WWa), WWVa = w.cross(WVa);
@@ -107,7 +107,7 @@ Vector6 exp_momentum(const Vector6& xi, const Vector6& inertia, double dt, Matri
   const Matrix3 da_w = dJiT(mv);
   Dw += QT * da_w;
   const Vector3 u = mw - QTa;
-  const Vector3 Iw = inertia.head<3>(), Iv = inertia.tail<3>();
+  const Vector3 Iw = angular(inertia), Iv = linear(inertia);
   J->topLeftCorner<3, 3>() = JiT * Iw.asDiagonal() + dt * (dJiT(u) - JiT * Dw);
   J->topRightCorner<3, 3>() = -(JiT * (QT * JiT * Iv.asDiagonal() + dt * Dv));
   J->bottomLeftCorner<3, 3>() = dt * da_w;
@@ -173,12 +173,12 @@ struct PinnedNodeFunction {
 
   bool operator()(const double* w_in, double* res, double* jac) const {
     Vector6 xi = Vector6::Zero();
-    xi.head<3>() = Eigen::Map<const Vector3>(w_in);
+    angular(xi) = Eigen::Map<const Vector3>(w_in);
     Matrix6 J;
     Vector6 f = ExplicitNodeEquation<Map>::momentum(xi, inertia, dt, jac ? &J : nullptr);
     if (damping != 0) f += damping * inertia.cwiseProduct(xi);
     Eigen::Map<Vector3> r(res);
-    r = inv_scale * inv_sqrt_inertia.cwiseProduct(f.head<3>() - p);
+    r = inv_scale * inv_sqrt_inertia.cwiseProduct(angular(f) - p);
     if (jac) {
       if (damping != 0) J.diagonal() += damping * inertia;
       Eigen::Map<Matrix3> jm(jac);
@@ -217,7 +217,7 @@ struct DrivenPinFunction {
     Vector6 f = ExplicitNodeEquation<Map>::momentum(xi, inertia, dt, jac ? &J : nullptr);
     if (damping != 0) f += damping * inertia.cwiseProduct(xi);
     Eigen::Map<Vector3> r(res);
-    r = inv_scale * inv_sqrt_inertia.cwiseProduct(f.head<3>() - p);
+    r = inv_scale * inv_sqrt_inertia.cwiseProduct(angular(f) - p);
     if (jac) {
       if (damping != 0) J.diagonal() += damping * inertia;
       Eigen::Map<Matrix3> jm(jac);
@@ -301,7 +301,7 @@ struct ExpCoTangent {
     const double theta2 = w.squaredNorm();
     auto WW = [&](const Vector3& z) -> Vector3 { return w.dot(z) * w - theta2 * z; };
     auto JinvT = [&](const Vector3& u) -> Vector3 { return u + w.cross(u) / 2 + d * WW(u); };
-    a = JinvT(Vector3(m.tail<3>()));
+    a = JinvT(Vector3(linear(m)));
     Wa = w.cross(a);
     Va = v.cross(a);
     VWa = v.cross(Wa);
@@ -315,7 +315,7 @@ struct ExpCoTangent {
     WVWWa = wa * (theta2 * v - w.dot(v) * w) - theta2 * WVa;  // x_ω×(x_v×x_ω) = θ²x_v − (x_ω·x_v)x_ω
     const Vector3 QTa = -Va / 2 + k.c * (VWa + WVa - WVWa) + k.q2 * (3 * WVWa - VWWa - WWVa) +
                         k.q3 * (WWVWa + WVWWa);
-    y = m.head<3>() - QTa;
+    y = angular(m) - QTa;
     return twist<double>(JinvT(y), a);
   }
 };
@@ -356,22 +356,22 @@ class ReducedNode<CayleyMap> {
     const double alpha = 1 + c_.damping;
     b_ = (0.5 * c_.dt) * w;
     kappa_ = 1 / (alpha * (alpha * alpha + b_.squaredNorm()));
-    const Vector3 pv = p_.tail<3>();
+    const Vector3 pv = linear(p_);
     // (2.5) with γ = 0: m_v = C⁻¹p_v, C = αI + b^.
     mv_ = kappa_ * (alpha * alpha * pv - alpha * b_.cross(pv) + b_.dot(pv) * b_);
-    xi_ << w, mv_.cwiseProduct(c_.inv_inertia.tail<3>());
+    xi_ << w, mv_.cwiseProduct(linear(c_.inv_inertia));
     const Vector6 m = c_.inertia.cwiseProduct(xi_);
-    mw_ = m.head<3>();
+    mw_ = angular(m);
     momentum_ = CayleyMap::dtau_inv_transpose_times<double>(Vector6(c_.dt * xi_), m);
     const Vector6 res = momentum_ + c_.damping * m - p_;
-    *r = res.head<3>();
+    *r = angular(res);
     return res.cwiseAbs2().dot(c_.inv_inertia);
   }
 
   /// (2.7).
   Matrix3 jacobian() const {
     const double h = 0.5 * c_.dt, alpha = 1 + c_.damping;
-    const Vector3 Iw = c_.inertia.head<3>();
+    const Vector3 Iw = angular(c_.inertia);
     // b^𝕁_ω − h m_ω^ (column j of b^𝕁_ω: 𝕁_j b×e_j).
     Matrix3 J = hat_plus(Vector3(-h * mw_), 0);
     J.col(0) += Iw[0] * Vector3(0, b_.z(), -b_.y());
@@ -383,13 +383,13 @@ class ReducedNode<CayleyMap> {
     Matrix3 K = hat_plus(Vector3(alpha * alpha * mv_), alpha * b_.dot(mv_));
     K.noalias() -= alpha * mv_ * b_.transpose();
     K.noalias() += b_ * b_.cross(mv_).transpose();
-    const Vector3 q = p_.tail<3>() - c_.damping * mv_;
-    const Vector3 Iv_inv = c_.inv_inertia.tail<3>();
+    const Vector3 q = linear(p_) - c_.damping * mv_;
+    const Vector3 Iv_inv = linear(c_.inv_inertia);
     Matrix3 L;  // q^𝕁_v⁻¹ + ĉv^ (column j of q^𝕁_v⁻¹: q×e_j/𝕁_j)
     L.col(0) = Iv_inv[0] * Vector3(0, q.z(), -q.y());
     L.col(1) = Iv_inv[1] * Vector3(-q.z(), 0, q.x());
     L.col(2) = Iv_inv[2] * Vector3(q.y(), -q.x(), 0);
-    if (c_.damping != 0) L += hat_plus(Vector3(c_.damping * xi_.tail<3>()), 0);
+    if (c_.damping != 0) L += hat_plus(Vector3(c_.damping * linear(xi_)), 0);
     J.noalias() -= (h * h * kappa_) * (L * K);
     return J;
   }
@@ -400,7 +400,7 @@ class ReducedNode<CayleyMap> {
   /// cay(x) = (I + k(X + ½X²), (I − X/2)⁻¹x_v), k = 4/(4 + θ²), X² = x_ωx_ωᵀ − θ²I.
   Se3 step() const {
     const Vector6 x = c_.dt * xi_;
-    const Vector3 w = x.head<3>(), v = x.tail<3>();
+    const Vector3 w = angular(x), v = linear(x);
     const double theta2 = w.squaredNorm(), k = 4 / (4 + theta2);
     Matrix3 R = hat_plus(Vector3(k * w), 1 - 0.5 * k * theta2);
     R.noalias() += (0.5 * k) * w * w.transpose();
@@ -432,14 +432,14 @@ class ReducedNode<ExpMap> {
     a0_ = 1 / alpha;
     a1_ = -0.5 / D;
     a2_ = (0.25 - d_ * g) / (alpha * D);
-    const Vector3 pv = p_.tail<3>(), wp = xw_.cross(pv);
+    const Vector3 pv = linear(p_), wp = xw_.cross(pv);
     mv_ = a0_ * pv + a1_ * wp + a2_ * xw_.cross(wp);
-    xi_ << w, mv_.cwiseProduct(c_.inv_inertia.tail<3>());
-    xv_ = c_.dt * xi_.tail<3>();
+    xi_ << w, mv_.cwiseProduct(linear(c_.inv_inertia));
+    xv_ = c_.dt * linear(xi_);
     const Vector6 m = c_.inertia.cwiseProduct(xi_);
     momentum_ = ct_.evaluate(xw_, xv_, k_, d_, m);
     const Vector6 res = momentum_ + c_.damping * m - p_;
-    *r = res.head<3>();
+    *r = angular(res);
     return res.cwiseAbs2().dot(c_.inv_inertia);
   }
 
@@ -482,8 +482,8 @@ class ReducedNode<ExpMap> {
     Pinv.noalias() += a2_ * w * w.transpose();
     const Matrix3 Gm = -dt * (Pinv * exp_dJinvT(w, d_, dk.d, mv_));
     Matrix3 inner = -dt * Dw;
-    inner.noalias() -= dt * (Dv * (c_.inv_inertia.tail<3>().asDiagonal() * Gm));
-    inner.diagonal() += c_.inertia.head<3>();
+    inner.noalias() -= dt * (Dv * (linear(c_.inv_inertia).asDiagonal() * Gm));
+    inner.diagonal() += angular(c_.inertia);
     if (c_.damping != 0)
       for (int j = 0; j < 3; ++j)
         inner.col(j) += c_.damping * exp_qt_times(w, v, k, Vector3(Gm.col(j)));
@@ -492,7 +492,7 @@ class ReducedNode<ExpMap> {
     JiT.noalias() += d_ * w * w.transpose();
     Matrix3 J = dt * exp_dJinvT(w, d_, dk.d, t.y);
     J.noalias() += JiT * inner;
-    J.diagonal() += c_.damping * c_.inertia.head<3>();
+    J.diagonal() += c_.damping * angular(c_.inertia);
     return J;
   }
 
@@ -602,7 +602,7 @@ Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6&
   ReducedNode<Map> node(p, c);
   Vector3 r;
   node.evaluate(w, &r);
-  if (v) *v = node.xi().template tail<3>();
+  if (v) *v = linear(node.xi());
   if (jacobian) *jacobian = node.jacobian();
   return r;
 }
@@ -645,7 +645,7 @@ struct ElementMap<ExpMap> {
   /// At the x of the last log().
   Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
     ExpCoTangent ct;
-    return ct.evaluate(x.head<3>(), x.tail<3>(), detail::so3_coefficients(theta2), d, lambda);
+    return ct.evaluate(angular(x), linear(x), detail::so3_coefficients(theta2), d, lambda);
   }
 };
 
@@ -692,7 +692,7 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   // Supports hold their constrained velocity components at zero.
   for (int a = 0; a < n; ++a) {
     if (d.support(a) == Support::kClamped) xi_[a].setZero();
-    if (d.support(a) == Support::kPinned) xi_[a].tail<3>().setZero();
+    if (d.support(a) == Support::kPinned) linear(xi_[a]).setZero();
   }
   // Driven ends start at g(0) = EndMotion::pose(g₀, 0), with the driver's
   // velocity over the first step (the rotation of a driven pin stays free).
@@ -707,7 +707,7 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
     if (d.support(a) == Support::kClamped)
       xi_[a] = Map::tau_inv(Se3(g_[a].inverse() * next)) / dt;
     else
-      xi_[a].tail<3>() = g_[a].R.transpose() * (next.r - g_[a].r) / dt;
+      linear(xi_[a]) = g_[a].R.transpose() * (next.r - g_[a].r) / dt;
   }
   g_next_ = g_;
   xi_next_ = xi_;
@@ -807,15 +807,15 @@ bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, NodeS
   if (o.solver == NonlinearSolver::kNewton) {
     // (2.5)–(2.8); a pinned node is the same solve with p_v = 0, hence v = 0.
     Vector6 rhs = p;
-    if (support == Support::kPinned) rhs.tail<3>().setZero();
+    if (support == Support::kPinned) linear(rhs).setZero();
     const double scale2 = rhs.cwiseAbs2().dot(inv_inertia_);
     if (scale2 == 0) return at_rest();
     // (2.9): the residual at ξ^{j−1} from the f kept by the last step, and the
     // predictor ω₀ = ω^{j−1} − ((1+ĉ)𝕁_ω)⁻¹ r_ω.
     const Vector6 r_prev = momentum_[a] + half_c_dt_ * inertia.cwiseProduct(*xi) - rhs;
-    const Vector3 w_prev = xi->head<3>();
+    const Vector3 w_prev = angular(*xi);
     const Vector3 w_pred =
-        w_prev - r_prev.head<3>().cwiseProduct(inv_inertia_.head<3>()) / (1 + half_c_dt_);
+        w_prev - angular(r_prev).cwiseProduct(angular(inv_inertia_)) / (1 + half_c_dt_);
     const NodeConstants c{inertia, inv_inertia_, o.dt, half_c_dt_};
     ReducedNode<Map> node(rhs, c);
     const bool ok = reduced_newton(node, w_pred, w_prev, r_prev.cwiseAbs2().dot(inv_inertia_),
@@ -828,18 +828,18 @@ bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, NodeS
   bool ok = false;
   if (support == Support::kPinned) {
     PinnedNodeFunction<Map> f;
-    f.p = p.head<3>();
+    f.p = angular(p);
     f.inertia = inertia;
-    f.inv_sqrt_inertia = inv_sqrt.head<3>();
+    f.inv_sqrt_inertia = angular(inv_sqrt);
     f.dt = o.dt;
     f.damping = half_c_dt_;
     const double scale = f.inv_sqrt_inertia.cwiseProduct(f.p).norm();
-    xi->tail<3>().setZero();
+    linear(*xi).setZero();
     if (scale == 0) return at_rest();
     f.inv_scale = 1 / scale;
-    Vector3 w = xi->head<3>();
+    Vector3 w = angular(*xi);
     ok = newton_solve(f, &w, o.tolerance, o.max_iterations, iterations, residual);
-    xi->head<3>() = w;
+    angular(*xi) = w;
   } else {
     FreeNodeFunction<Map> f;
     f.p = p;
@@ -875,23 +875,23 @@ bool ExplicitScheme<Map>::solve_driven(int a, const Vector6& p, const Se3& targe
     return finish(xi->allFinite());
   }
   DrivenPinFunction<Map> f;
-  f.p = p.head<3>();
+  f.p = angular(p);
   f.inertia = d.inertia();
-  f.inv_sqrt_inertia = inv_sqrt_inertia_.head<3>();
+  f.inv_sqrt_inertia = angular(inv_sqrt_inertia_);
   f.translation = g.R.transpose() * (target.r - g.r);
   f.dt = o.dt;
   f.damping = half_c_dt_;
   // Scale: the rotational right-hand side and the driven linear momentum, in
   // the kinetic-energy norm.
-  const Vector3 pv = d.inertia().tail<3>().cwiseProduct(f.translation) / o.dt;
+  const Vector3 pv = linear(d.inertia()).cwiseProduct(f.translation) / o.dt;
   const double scale = std::sqrt(f.inv_sqrt_inertia.cwiseProduct(f.p).squaredNorm() +
-                                 inv_sqrt_inertia_.tail<3>().cwiseProduct(pv).squaredNorm());
+                                 linear(inv_sqrt_inertia_).cwiseProduct(pv).squaredNorm());
   if (scale == 0) {  // at rest and not moved: ξ = 0 solves it exactly
     xi->setZero();
     return finish(true);
   }
   f.inv_scale = 1 / scale;
-  Vector3 w = xi->head<3>();
+  Vector3 w = angular(*xi);
   const bool ok =
       o.solver == NonlinearSolver::kNewton
           ? functor_newton(f, &w, o.tolerance, o.max_iterations, iterations, residual)
@@ -978,7 +978,7 @@ StepStatus ExplicitScheme<Map>::do_step(double) {
       const Vector6& next = load_next_[a];
       const Vector6 mean = 0.5 * (load_[a] + next);
       const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
-      work_ += mean.tail<3>().dot(g_next_[a].r - g_[a].r) + mean.head<3>().dot(g_[a].R * theta);
+      work_ += linear(mean).dot(g_next_[a].r - g_[a].r) + angular(mean).dot(g_[a].R * theta);
       load_[a] = next;
     }
   }

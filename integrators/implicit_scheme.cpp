@@ -268,7 +268,7 @@ void ImplicitScheme<Map>::set_point(std::span<const Vector6> u) {
     if (d.support(a) == Support::kClamped)
       unknown_[a] = unknown0_[a];
     else if (d.support(a) == Support::kPinned && d.model().motion(a))
-      unknown_[a] = driven_twist(a, Vector3(unknown0_[a].head<3>() + u[a].head<3>()));
+      unknown_[a] = driven_twist(a, Vector3(angular(unknown0_[a]) + angular(u[a])));
     else
       unknown_[a] = unknown0_[a] + u[a].cwiseProduct(free_[a]);
   }
@@ -285,7 +285,7 @@ void ImplicitScheme<Map>::tangent_blocks(int a, std::array<Matrix6, 3>* jac) con
       // ξ_b = (ω, v(ω)), v = translation_inverse(Δtω, d)/Δt: ∂v/∂ω at Δtω.
       (*jac)[k] = detail::driven_pin_columns(
           (*jac)[k], detail::translation_inverse_jacobian<Map>(
-                         Vector3(step_ * unknown_[b].head<3>()), drive_d_[b]));
+                         Vector3(step_ * angular(unknown_[b])), drive_d_[b]));
     }
   }
 }
@@ -398,7 +398,7 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
         unknown0_[a] = Map::tau_inv(Se3(g_[a].inverse() * drive_target_[a])) / dt;
       } else {  // pinned: ξ = (ω, v(ω))
         drive_d_[a] = g_[a].R.transpose() * (drive_target_[a].r - g_[a].r);
-        unknown0_[a] = driven_twist(a, Vector3(xi_[a].head<3>()));
+        unknown0_[a] = driven_twist(a, Vector3(angular(xi_[a])));
       }
     }
   }
@@ -474,7 +474,7 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
       const Vector6& next = load_next_[a];
       const Vector6 mean = 0.5 * (load_[a] + next);
       const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
-      work_ += mean.tail<3>().dot(g_next_[a].r - g_[a].r) + mean.head<3>().dot(g_[a].R * theta);
+      work_ += linear(mean).dot(g_next_[a].r - g_[a].r) + angular(mean).dot(g_[a].R * theta);
       load_[a] = next;
     }
   }

@@ -50,19 +50,19 @@ Vector6 Discretisation::spatial_load(int a, double t) const {
   for (const Load& l : model_.loads) {
     switch (l.kind) {
       case Load::Kind::kForce:
-        if (l.node == a) w.tail<3>() += l.profile(t) * l.vector;
+        if (l.node == a) linear(w) += l.profile(t) * l.vector;
         break;
       case Load::Kind::kMoment:
-        if (l.node == a) w.head<3>() += l.profile(t) * l.vector;
+        if (l.node == a) angular(w) += l.profile(t) * l.vector;
         break;
       case Load::Kind::kGravity:
-        w.tail<3>() += (l.profile(t) * node_length_[a] * inertia()[3]) * l.vector;
+        linear(w) += (l.profile(t) * node_length_[a] * inertia()[3]) * l.vector;
         break;
       case Load::Kind::kDistributedForce:  // lumped: m_a q
-        w.tail<3>() += (l.profile(t) * node_length_[a]) * l.vector;
+        linear(w) += (l.profile(t) * node_length_[a]) * l.vector;
         break;
       case Load::Kind::kDistributedMoment:
-        w.head<3>() += (l.profile(t) * node_length_[a]) * l.vector;
+        angular(w) += (l.profile(t) * node_length_[a]) * l.vector;
         break;
     }
   }
@@ -76,19 +76,19 @@ void Discretisation::spatial_loads(double t, std::span<Vector6> out) const {
     const double s = l.profile(t);
     switch (l.kind) {
       case Load::Kind::kForce:
-        if (l.node >= 0 && l.node < n) out[l.node].tail<3>() += s * l.vector;
+        if (l.node >= 0 && l.node < n) linear(out[l.node]) += s * l.vector;
         break;
       case Load::Kind::kMoment:
-        if (l.node >= 0 && l.node < n) out[l.node].head<3>() += s * l.vector;
+        if (l.node >= 0 && l.node < n) angular(out[l.node]) += s * l.vector;
         break;
       case Load::Kind::kGravity:
-        for (int a = 0; a < n; ++a) out[a].tail<3>() += (s * node_length_[a] * inertia()[3]) * l.vector;
+        for (int a = 0; a < n; ++a) linear(out[a]) += (s * node_length_[a] * inertia()[3]) * l.vector;
         break;
       case Load::Kind::kDistributedForce:
-        for (int a = 0; a < n; ++a) out[a].tail<3>() += (s * node_length_[a]) * l.vector;
+        for (int a = 0; a < n; ++a) linear(out[a]) += (s * node_length_[a]) * l.vector;
         break;
       case Load::Kind::kDistributedMoment:
-        for (int a = 0; a < n; ++a) out[a].head<3>() += (s * node_length_[a]) * l.vector;
+        for (int a = 0; a < n; ++a) angular(out[a]) += (s * node_length_[a]) * l.vector;
         break;
     }
   }

@@ -160,7 +160,7 @@ void StringDriver::begin(const Integrator& integrator, long) {
   const int a0 = s_.excitation_node;
   w_ = s_.displacement(integrator.poses(), a0, e.direction);
   const Se3& g = integrator.poses()[a0];
-  const double w_dot = (g.R * integrator.twists()[a0].tail<3>()).dot(e.direction);
+  const double w_dot = (g.R * linear(integrator.twists()[a0])).dot(e.direction);
   w_prev_ = w_ - dt_ * w_dot;
   y_ = w_;  // the hammer touches the string at t = 0
   v_ = e.hammer_velocity;
@@ -233,7 +233,7 @@ void StringDriver::prepare_step(const Integrator& integrator) {
     const std::vector<Se3>& g = integrator.poses();
     const std::vector<Vector6>& xi = integrator.twists();
     const int n = s_.model.nodes();
-    for (int a = 0; a < n; ++a) velocities_[a] = g[a].R * xi[a].tail<3>();
+    for (int a = 0; a < n; ++a) velocities_[a] = g[a].R * linear(xi[a]);
     const double dx = s_.length / s_.elements();
     const double c = 2 * s_.b2 / (dx * dx);
     const Discretisation& d = integrator.discretisation();
@@ -277,8 +277,8 @@ double AudioRecorder::value(const Integrator& integrator, int c) const {
     case AudioOptions::Quantity::kVelocity: {
       const int a = node_[c];
       const std::vector<Vector6>& xi = integrator.twists();
-      const double va = (g[a].R * xi[a].tail<3>()).dot(d);
-      const double vb = (g[a + 1].R * xi[a + 1].tail<3>()).dot(d);
+      const double va = (g[a].R * linear(xi[a])).dot(d);
+      const double vb = (g[a + 1].R * linear(xi[a + 1])).dot(d);
       return (1 - frac_[c]) * va + frac_[c] * vb;
     }
     case AudioOptions::Quantity::kBridgeForce: {
@@ -289,7 +289,7 @@ double AudioRecorder::value(const Integrator& integrator, int c) const {
         return discrete_strain<Map, double>(g[e], g[e + 1], disc.element_length(e));
       });
       const Vector6 lambda = disc.stress(e, eta);
-      return -d.dot(g[e].R * lambda.tail<3>());
+      return -d.dot(g[e].R * linear(lambda));
     }
   }
   return 0;

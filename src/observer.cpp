@@ -38,8 +38,8 @@ void EnergyMonitor::record(const Integrator& integrator) {
     ++n_last_;
   }
   const Vector6 dj = last_.momentum - j0_;
-  dj_angular_ = std::max(dj_angular_, dj.head<3>().norm());
-  dj_linear_ = std::max(dj_linear_, dj.tail<3>().norm());
+  dj_angular_ = std::max(dj_angular_, angular(dj).norm());
+  dj_linear_ = std::max(dj_linear_, linear(dj).norm());
 }
 
 void EnergyMonitor::end(const Integrator&, const RunResult&) {}

@@ -12,8 +12,8 @@ using Layout = JsonWriter::Layout;
 
 void write_wrench(JsonWriter& w, const Vector6& wrench) {
   w.begin_object(Layout::kInline);
-  w.member("moment", Vector3(wrench.head<3>()));
-  w.member("force", Vector3(wrench.tail<3>()));
+  w.member("moment", Vector3(angular(wrench)));
+  w.member("force", Vector3(linear(wrench)));
   w.end_object();
 }
 
@@ -94,8 +94,8 @@ std::string static_json(const BeamModel& model, const StaticOptions& options,
   for (std::size_t e = 0; e < result.stresses.size(); ++e) {
     const Vector6& l = result.stresses[e];
     w.begin_object(Layout::kInline).member("element", e);
-    w.member("moment", Vector3(l.head<3>()));
-    w.member("force", Vector3(l.tail<3>()));
+    w.member("moment", Vector3(angular(l)));
+    w.member("force", Vector3(linear(l)));
     w.end_object();
   }
   w.end_array();

@@ -78,8 +78,8 @@ Vector6T<T> node_balance(const Context& c, int a, const Se3T<T>* prev, const Se3
     *t_minus = coadjoint<T>(h, Map::dtau_inv_transpose_times(x, lambda));
   }
   const Vector6 w = c.load[a];
-  *f = twist<T>(Vector3T<T>(g.R.transpose() * w.head<3>().cast<T>()),
-                Vector3T<T>(g.R.transpose() * w.tail<3>().cast<T>()));
+  *f = twist<T>(Vector3T<T>(g.R.transpose() * angular(w).cast<T>()),
+                Vector3T<T>(g.R.transpose() * linear(w).cast<T>()));
   return *t_plus - *t_minus + *f;
 }
 
@@ -91,19 +91,19 @@ Vector6T<T> node_balance(const Context& c, int a, const Se3T<T>* prev, const Se3
 template <typename Map, typename T>
 Se3T<T> increment(const Se3T<T>& g, const Vector6T<T>& z) {
   Vector6T<T> w = Vector6T<T>::Zero();
-  w.template head<3>() = z.template head<3>();
-  return Se3T<T>(g.R * Map::tau(w).R, g.r + g.R * z.template tail<3>());
+  angular(w) = angular(z);
+  return Se3T<T>(g.R * Map::tau(w).R, g.r + g.R * linear(z));
 }
 
 /// Row scaling D = diag(I/ℓ̄, I); a pinned node's force rows are dropped.
 template <typename T>
 Vector6T<T> scale_rows(const Vector6T<T>& v, double inv_length, bool pinned) {
   Vector6T<T> out;
-  out.template head<3>() = v.template head<3>() * T(inv_length);
+  angular(out) = angular(v) * T(inv_length);
   if (pinned)
-    out.template tail<3>().setZero();
+    linear(out).setZero();
   else
-    out.template tail<3>() = v.template tail<3>();
+    linear(out) = linear(v);
   return out;
 }
 
@@ -156,10 +156,10 @@ std::string unbalanced_free_beam(const Discretisation& d, const std::vector<Vect
   Vector3 F = Vector3::Zero(), M = Vector3::Zero();
   double F_mag = 0, M_mag = 0;
   for (const Vector6& w : load) {
-    F += w.tail<3>();
-    M += w.head<3>();
-    F_mag += w.tail<3>().norm();
-    M_mag += w.head<3>().norm();
+    F += linear(w);
+    M += angular(w);
+    F_mag += linear(w).norm();
+    M_mag += angular(w).norm();
   }
   const double rel = 1e-12;
   if (F_mag > 0 && F.norm() > rel * F_mag)
@@ -252,16 +252,16 @@ void chain_residual(const Chain& c, const T* x, T* res) {
   // S = Σ_{b>k} W_b, W_b = (M_b + r_b × F_b, F_b), accumulated from the far end.
   Vector6T<T> S = Vector6T<T>::Zero();
   const auto add_load = [&](int b) {
-    const Vector3T<T> F = c.load[b].tail<3>().template cast<T>();
-    S.template head<3>() += c.load[b].head<3>().template cast<T>() + g[b].r.cross(F);
-    S.template tail<3>() += F;
+    const Vector3T<T> F = linear(c.load[b]).template cast<T>();
+    angular(S) += angular(c.load[b]).template cast<T>() + g[b].r.cross(F);
+    linear(S) += F;
     if (b == c.N && c.tip_dof > 0) {  // the far support's reaction Λ
       Vector3T<T> m = Vector3T<T>::Zero(), f;
       for (int i = 0; i < 3; ++i) f[i] = x[toff + c.tip_dof - 3 + i];
       if (c.tip_dof == 6)
         for (int i = 0; i < 3; ++i) m[i] = x[toff + i];
-      S.template head<3>() += m + g[b].r.cross(f);
-      S.template tail<3>() += f;
+      angular(S) += m + g[b].r.cross(f);
+      linear(S) += f;
     }
   };
   for (int k = c.N - 1; k >= 0; --k) {
@@ -419,7 +419,7 @@ class ChainSolver {
       // Re-linearise the root rotation: R ← R τ(θ), θ = 0.
       if (c_.pinned) {
         Vector6 w = Vector6::Zero();
-        w.head<3>() = x_.head<3>();
+        angular(w) = x_.head<3>();
         c_.root.R = c_.root.R * Map::tau(w).R;
         x_.head<3>().setZero();
         chain_residual<Map, double>(c_, x_.data(), r.data());
@@ -597,7 +597,7 @@ void finish(const Discretisation& d, const std::vector<Vector6>& full, bool conv
     const Vector6 R = node_balance<Map, double>(c, a, a > 0 ? &g[a - 1] : nullptr, g[a],
                                                 a < N ? &g[a + 1] : nullptr, &tp, &tm, &f);
     // The support adds −R_a (body frame); spatial, moment about the node's centre.
-    const Vector6 reaction = twist<double>(-(g[a].R * R.head<3>()), -(g[a].R * R.tail<3>()));
+    const Vector6 reaction = twist<double>(-(g[a].R * angular(R)), -(g[a].R * linear(R)));
     (a == 0 ? out->reaction_start : out->reaction_end) = reaction;
   }
   // Stability: only for conservative loads (dead forces, gravity); a dead

@@ -95,7 +95,7 @@ std::pair<int, double> locate(const BeamModel& model, double xi) {
 
 double along(const Mode& m, const std::pair<int, double>& at, const Vector3& d) {
   const auto [e, w] = at;
-  const Vector3 u = (1 - w) * m.shape[e].tail<3>() + w * m.shape[e + 1].tail<3>();
+  const Vector3 u = (1 - w) * linear(m.shape[e]) + w * linear(m.shape[e + 1]);
   return d.dot(u);
 }
 

@@ -170,8 +170,8 @@ void summary_members(JsonWriter& w, const Integrator& integrator, const EnergyMo
   w.end_object();
   const Vector6& j0 = monitor.initial_momentum();
   w.key("momentum").begin_object();
-  w.member("linear_initial", Vector3(j0.tail<3>()));
-  w.member("angular_initial", Vector3(j0.head<3>()));
+  w.member("linear_initial", Vector3(linear(j0)));
+  w.member("angular_initial", Vector3(angular(j0)));
   w.member("linear_max_abs_change", monitor.linear_max_abs_change());
   w.member("angular_max_abs_change", monitor.angular_max_abs_change());
   w.end_object();

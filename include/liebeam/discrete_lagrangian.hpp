@@ -453,7 +453,7 @@ class GenericDep {
 
   /// (‖angular part‖, ‖linear part‖).
   static Eigen::Vector2d kind_norms(const Vector6& x) {
-    return Eigen::Vector2d(x.head<3>().norm(), x.tail<3>().norm());
+    return Eigen::Vector2d(angular(x).norm(), linear(x).norm());
   }
 
  private:
@@ -909,7 +909,7 @@ std::pair<double, int> GenericStepper<Ld, Map>::weigh(
   std::vector<Vector6> ulp(n);
   for (int b = 0; b < n; ++b) {
     const Se3 next = ctx->g[b] * Map::tau(Vector6(dt * xi[b]));
-    const double s = next.r.norm() + dt * xi[b].template tail<3>().norm();
+    const double s = next.r.norm() + dt * linear(xi[b]).norm();
     ulp[b] << Vector3::Constant(eps / dt), Vector3::Constant(eps * s / dt);
   }
   std::vector<Eigen::Vector2d> mag(n), noise(n, Eigen::Vector2d::Zero());
@@ -932,8 +932,8 @@ std::pair<double, int> GenericStepper<Ld, Map>::weigh(
     const double tol = options_.tolerance;
     const double w_ang = detail::residual_weight(mag[a][0], max_mag[0], noise[a][0], tol);
     const double w_lin = detail::residual_weight(mag[a][1], max_mag[1], noise[a][1], tol);
-    if (s != Support::kClamped) ctx->weight[a].template head<3>().setConstant(w_ang);
-    if (s == Support::kFree) ctx->weight[a].template tail<3>().setConstant(w_lin);
+    if (s != Support::kClamped) angular(ctx->weight[a]).setConstant(w_ang);
+    if (s == Support::kFree) linear(ctx->weight[a]).setConstant(w_lin);
   }
   return max_weighted(*ctx, xi);
 }
@@ -948,7 +948,7 @@ std::pair<double, int> GenericStepper<Ld, Map>::max_weighted(const Context& ctx,
   for (int a = 0; a < ctx.n; ++a) {
     const Vector6 r = ctx.known[a] + dep_.d1(a, ctx.n, ctx.g, xi_at, nullptr, nullptr);
     const Vector6 rw = ctx.weight[a].cwiseProduct(r);
-    const double e = std::max(rw.template head<3>().norm(), rw.template tail<3>().norm());
+    const double e = std::max(angular(rw).norm(), linear(rw).norm());
     if (!(e <= worst)) {  // also catches NaN
       worst = std::isfinite(e) ? e : std::numeric_limits<double>::infinity();
       worst_node = a;
@@ -984,7 +984,7 @@ StepStatus GenericStepper<Ld, Map>::solve(Twists p, Poses g, double t,
     ctx.known[a] = p[a] + f;
     fixed_magnitude[a] = Dep::kind_norms(p[a]) + Dep::kind_norms(f);
     if (supports_[a] == Support::kClamped) (*xi)[a].setZero();
-    if (supports_[a] == Support::kPinned) (*xi)[a].tail<3>().setZero();
+    if (supports_[a] == Support::kPinned) linear((*xi)[a]).setZero();
   }
   bool any_unknown = false;
   for (Support s : supports_) any_unknown = any_unknown || s != Support::kClamped;

@@ -104,7 +104,7 @@ class Discretisation {
   /// A spatial (moment, force) applied at the node of pose g, in the body
   /// frame: (Rᵀ M, Rᵀ F).
   static Vector6 to_body(const Se3& g, const Vector6& w) {
-    return twist<double>(g.R.transpose() * w.head<3>(), g.R.transpose() * w.tail<3>());
+    return twist<double>(g.R.transpose() * angular(w), g.R.transpose() * linear(w));
   }
   /// Replaces the vector of load i of the model (Integrator::set_load_vector).
   /// Throws std::out_of_range for a bad index.

@@ -36,14 +36,14 @@ struct CayleyMap {
 
   template <typename T>
   static Se3T<T> tau(const Vector6T<T>& xi) {
-    const Vector3T<T> w = xi.template head<3>();
+    const Vector3T<T> w = angular(xi);
     const Matrix3T<T> W = hat3<T>(w);
     const Matrix3T<T> W2 = hat3_squared<T>(w);
     const T k = T(4) / (T(4) + w.squaredNorm());
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> R = I + k * (W + W2 / T(2));
     const Matrix3T<T> inv_half = I + (k / T(4)) * (T(2) * W + W2);  // (I − ω^/2)⁻¹
-    return Se3T<T>(R, inv_half * xi.template tail<3>());
+    return Se3T<T>(R, inv_half * linear(xi));
   }
 
   /// ω = 2 vee(R − Rᵀ)/(1 + tr R),  v = (I − ω^/2) r.
@@ -57,12 +57,12 @@ struct CayleyMap {
 
   template <typename T>
   static Matrix6T<T> dtau_inv(const Vector6T<T>& xi) {
-    const Vector3T<T> w = xi.template head<3>();
+    const Vector3T<T> w = angular(xi);
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> C = I - hat3<T>(w) / T(2);
     Matrix6T<T> m = Matrix6T<T>::Zero();
     m.template topLeftCorner<3, 3>() = C + w * w.transpose() / T(4);
-    m.template bottomLeftCorner<3, 3>() = -(C * hat3<T>(xi.template tail<3>())) / T(2);
+    m.template bottomLeftCorner<3, 3>() = -(C * hat3<T>(linear(xi))) / T(2);
     m.template bottomRightCorner<3, 3>() = C;
     return m;
   }
@@ -71,9 +71,9 @@ struct CayleyMap {
   /// (C u_ω + ¼ ω(ω·u_ω),  C(u_v − ½ v×u_ω)).
   template <typename T>
   static Vector6T<T> dtau_inv_times(const Vector6T<T>& x, const Vector6T<T>& u) {
-    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
-    const Vector3T<T> uw = u.template head<3>();
-    const Vector3T<T> b = u.template tail<3>() - v.cross(uw) / T(2);
+    const Vector3T<T> w = angular(x), v = linear(x);
+    const Vector3T<T> uw = angular(u);
+    const Vector3T<T> b = linear(u) - v.cross(uw) / T(2);
     return twist<T>(Vector3T<T>(uw - w.cross(uw) / T(2) + w * (w.dot(uw) / T(4))),
                     Vector3T<T>(b - w.cross(b) / T(2)));
   }
@@ -82,13 +82,13 @@ struct CayleyMap {
   /// A⁻¹ = 4/(4+|ω|²)(I + ω^/2), C⁻¹ = (I − ω^/2)⁻¹, lower-left −C⁻¹ B A⁻¹.
   template <typename T>
   static Matrix6T<T> dtau(const Vector6T<T>& xi) {
-    const Vector3T<T> w = xi.template head<3>();
+    const Vector3T<T> w = angular(xi);
     const Matrix3T<T> W = hat3<T>(w);
     const T k = T(4) / (T(4) + w.squaredNorm());
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> A_inv = k * (I + W / T(2));
     const Matrix3T<T> C_inv = I + (k / T(4)) * (T(2) * W + hat3_squared<T>(w));
-    const Matrix3T<T> B = -((I - W / T(2)) * hat3<T>(xi.template tail<3>())) / T(2);
+    const Matrix3T<T> B = -((I - W / T(2)) * hat3<T>(linear(xi))) / T(2);
     Matrix6T<T> m = Matrix6T<T>::Zero();
     m.template topLeftCorner<3, 3>() = A_inv;
     m.template bottomLeftCorner<3, 3>() = -(C_inv * B * A_inv);
@@ -103,8 +103,8 @@ struct CayleyMap {
   /// </pre>
   template <typename T>
   static Vector6T<T> dtau_inv_transpose_times(const Vector6T<T>& xi, const Vector6T<T>& mu) {
-    const Vector3T<T> w = xi.template head<3>(), v = xi.template tail<3>();
-    const Vector3T<T> mw = mu.template head<3>(), mv = mu.template tail<3>();
+    const Vector3T<T> w = angular(xi), v = linear(xi);
+    const Vector3T<T> mw = angular(mu), mv = linear(mu);
     const Vector3T<T> wxmv = w.cross(mv);
     return twist<T>(Vector3T<T>(mw + w.cross(mw) / T(2) + w * (w.dot(mw) / T(4)) +
                                 v.cross(mv) / T(2) + v.cross(wxmv) / T(4)),
@@ -118,13 +118,13 @@ struct CayleyMap {
   /// </pre>
   template <typename T>
   static Vector6T<T> dtau_transpose_times(const Vector6T<T>& x, const Vector6T<T>& m) {
-    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
-    const Vector3T<T> mv = m.template tail<3>();
+    const Vector3T<T> w = angular(x), v = linear(x);
+    const Vector3T<T> mv = linear(m);
     const T k = T(4) / (T(4) + w.squaredNorm());
     const Vector3T<T> wm = w.cross(mv);
     const Vector3T<T> c = mv + (k / T(4)) * (-T(2) * wm + w.cross(wm));
     const Vector3T<T> b = v.cross(Vector3T<T>(c + w.cross(c) / T(2))) / T(2);
-    const Vector3T<T> y = m.template head<3>() - b;
+    const Vector3T<T> y = angular(m) - b;
     return twist<T>(Vector3T<T>(k * (y - w.cross(y) / T(2))), c);
   }
 
@@ -136,8 +136,8 @@ struct CayleyMap {
   /// </pre>
   template <typename T>
   static Matrix6T<T> dtau_inv_transpose_jacobian(const Vector6T<T>& x, const Vector6T<T>& m) {
-    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
-    const Vector3T<T> mw = m.template head<3>(), mv = m.template tail<3>();
+    const Vector3T<T> w = angular(x), v = linear(x);
+    const Vector3T<T> mw = angular(m), mv = linear(m);
     const Matrix3T<T> Mv = hat3<T>(mv);
     Matrix6T<T> P;
     P.template topLeftCorner<3, 3>() = -hat3<T>(mw) / T(2) +
@@ -165,14 +165,14 @@ struct ExpMap {
 
   template <typename T>
   static Se3T<T> tau(const Vector6T<T>& xi) {
-    const Vector3T<T> w = xi.template head<3>();
+    const Vector3T<T> w = angular(xi);
     const auto k = detail::so3_coefficients(T(w.squaredNorm()));
     const Matrix3T<T> W = hat3<T>(w);
     const Matrix3T<T> W2 = hat3_squared<T>(w);
     const Matrix3T<T> I = Matrix3T<T>::Identity();
     const Matrix3T<T> R = I + k.a * W + k.b * W2;
     const Matrix3T<T> J = I + k.b * W + k.c * W2;
-    return Se3T<T>(R, J * xi.template tail<3>());
+    return Se3T<T>(R, J * linear(xi));
   }
 
   template <typename T>
@@ -183,7 +183,7 @@ struct ExpMap {
 
   template <typename T>
   static Matrix6T<T> dtau(const Vector6T<T>& xi) {
-    const Vector3T<T> w = xi.template head<3>();
+    const Vector3T<T> w = angular(xi);
     const auto k = detail::so3_coefficients(T(w.squaredNorm()));
     const Matrix3T<T> W = hat3<T>(w);
     const Matrix3T<T> J = Matrix3T<T>::Identity() + k.b * W + k.c * hat3_squared<T>(w);
@@ -196,7 +196,7 @@ struct ExpMap {
 
   template <typename T>
   static Matrix6T<T> dtau_inv(const Vector6T<T>& xi) {
-    const Vector3T<T> w = xi.template head<3>();
+    const Vector3T<T> w = angular(xi);
     const auto k = detail::so3_coefficients(T(w.squaredNorm()));
     const Matrix3T<T> Ji = J_inv(w);
     Matrix6T<T> m = Matrix6T<T>::Zero();
@@ -214,7 +214,7 @@ struct ExpMap {
   /// (W = ω^, V = v^; transposes flip the sign of every odd product).
   template <typename T>
   static Vector6T<T> dtau_inv_transpose_times(const Vector6T<T>& xi, const Vector6T<T>& mu) {
-    const Vector3T<T> w = xi.template head<3>(), v = xi.template tail<3>();
+    const Vector3T<T> w = angular(xi), v = linear(xi);
     const T theta2 = w.squaredNorm();
     const auto k = detail::so3_coefficients(theta2);
     const T d = detail::so3_dinv_coefficient(theta2);
@@ -222,14 +222,14 @@ struct ExpMap {
       const Vector3T<T> wu = w.cross(u);
       return u + wu / T(2) + d * w.cross(wu);
     };
-    const Vector3T<T> a = JinvT(Vector3T<T>(mu.template tail<3>()));
+    const Vector3T<T> a = JinvT(Vector3T<T>(linear(mu)));
     const Vector3T<T> Wa = w.cross(a), Va = v.cross(a);
     const Vector3T<T> VWa = v.cross(Wa), WVa = w.cross(Va), WWa = w.cross(Wa);
     const Vector3T<T> WVWa = w.cross(VWa), VWWa = v.cross(WWa), WWVa = w.cross(WVa);
     const Vector3T<T> QTa = -Va / T(2) + k.c * (VWa + WVa - WVWa) +
                             k.q2 * (T(3) * WVWa - VWWa - WWVa) +
                             k.q3 * (Vector3T<T>(w.cross(WVWa)) + Vector3T<T>(w.cross(VWWa)));
-    return twist<T>(JinvT(Vector3T<T>(mu.template head<3>() - QTa)), a);
+    return twist<T>(JinvT(Vector3T<T>(angular(mu) - QTa)), a);
   }
 
   /// dexp⁻¹_x u (through the matrix).
@@ -256,8 +256,8 @@ struct ExpMap {
   /// </pre>
   template <typename T>
   static Matrix6T<T> dtau_inv_transpose_jacobian(const Vector6T<T>& x, const Vector6T<T>& m) {
-    const Vector3T<T> w = x.template head<3>(), v = x.template tail<3>();
-    const Vector3T<T> mw = m.template head<3>(), mv = m.template tail<3>();
+    const Vector3T<T> w = angular(x), v = linear(x);
+    const Vector3T<T> mw = angular(m), mv = linear(m);
     const T theta2 = w.squaredNorm();
     const auto k = detail::so3_coefficients(theta2);
     const T d = detail::so3_dinv_coefficient(theta2);
@@ -319,8 +319,8 @@ struct ExpMap {
  private:
   template <typename T>
   static Matrix3T<T> Q(const Vector6T<T>& xi, const detail::So3Coefficients<T>& k) {
-    const Matrix3T<T> W = hat3<T>(Vector3T<T>(xi.template head<3>()));
-    const Matrix3T<T> V = hat3<T>(Vector3T<T>(xi.template tail<3>()));
+    const Matrix3T<T> W = hat3<T>(Vector3T<T>(angular(xi)));
+    const Matrix3T<T> V = hat3<T>(Vector3T<T>(linear(xi)));
     const Matrix3T<T> WV = W * V, VW = V * W, WW = W * W;
     const Matrix3T<T> WVW = WV * W;
     return V / T(2) + k.c * (WV + VW + WVW) + k.q2 * (WW * V + V * WW - T(3) * WVW) +

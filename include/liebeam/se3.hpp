@@ -55,7 +55,8 @@ Vector3T<T> vee3(const Matrix3T<T>& m) {
   return Vector3T<T>(m(2, 1), m(0, 2), m(1, 0));
 }
 
-/// Angular part ω of a twist ξ = (ω, v).
+/// Angular part ω of a twist ξ = (ω, v) (also of a wrench or momentum,
+/// and of any 6-vector in (angular, linear) order: 𝕁, ℂ, row scales).
 template <typename Derived>
 auto angular(const Eigen::MatrixBase<Derived>& xi) {
   return xi.template head<3>();
@@ -63,6 +64,15 @@ auto angular(const Eigen::MatrixBase<Derived>& xi) {
 /// Linear part v of a twist ξ = (ω, v).
 template <typename Derived>
 auto linear(const Eigen::MatrixBase<Derived>& xi) {
+  return xi.template tail<3>();
+}
+/// The same, writable: angular(xi) = w, linear(xi).setZero().
+template <typename Derived>
+auto angular(Eigen::MatrixBase<Derived>& xi) {
+  return xi.template head<3>();
+}
+template <typename Derived>
+auto linear(Eigen::MatrixBase<Derived>& xi) {
   return xi.template tail<3>();
 }
 
@@ -78,8 +88,8 @@ Vector6T<T> twist(const Vector3T<T>& w, const Vector3T<T>& v) {
 template <typename T>
 Eigen::Matrix<T, 4, 4> hat6(const Vector6T<T>& xi) {
   Eigen::Matrix<T, 4, 4> m = Eigen::Matrix<T, 4, 4>::Zero();
-  m.template topLeftCorner<3, 3>() = hat3<T>(xi.template head<3>());
-  m.template topRightCorner<3, 1>() = xi.template tail<3>();
+  m.template topLeftCorner<3, 3>() = hat3<T>(angular(xi));
+  m.template topRightCorner<3, 1>() = linear(xi);
   return m;
 }
 
@@ -94,10 +104,10 @@ Vector6T<T> vee6(const Eigen::Matrix<T, 4, 4>& m) {
 template <typename T>
 Matrix6T<T> ad(const Vector6T<T>& xi) {
   Matrix6T<T> m = Matrix6T<T>::Zero();
-  const Matrix3T<T> wh = hat3<T>(xi.template head<3>());
+  const Matrix3T<T> wh = hat3<T>(angular(xi));
   m.template topLeftCorner<3, 3>() = wh;
   m.template bottomRightCorner<3, 3>() = wh;
-  m.template bottomLeftCorner<3, 3>() = hat3<T>(xi.template tail<3>());
+  m.template bottomLeftCorner<3, 3>() = hat3<T>(linear(xi));
   return m;
 }
 
@@ -152,16 +162,16 @@ using Se3 = Se3T<double>;
 /// body momentum (or wrench) to the spatial frame, about the origin.
 template <typename T>
 Vector6T<T> coadjoint_inverse(const Se3T<T>& g, const Vector6T<T>& mu) {
-  const Vector3T<T> Rp = g.R * mu.template tail<3>();
-  return twist<T>(g.R * mu.template head<3>() + g.r.cross(Rp), Rp);
+  const Vector3T<T> Rp = g.R * linear(mu);
+  return twist<T>(g.R * angular(mu) + g.r.cross(Rp), Rp);
 }
 
 /// Ad*_g μ = Ad_gᵀ μ = (Rᵀ(π − r × p), Rᵀ p) for μ = (π, p) (spatial → body
 /// for g the body pose).
 template <typename T>
 Vector6T<T> coadjoint(const Se3T<T>& g, const Vector6T<T>& mu) {
-  const Vector3T<T> p = mu.template tail<3>();
-  return twist<T>(g.R.transpose() * (mu.template head<3>() - g.r.cross(p)), g.R.transpose() * p);
+  const Vector3T<T> p = linear(mu);
+  return twist<T>(g.R.transpose() * (angular(mu) - g.r.cross(p)), g.R.transpose() * p);
 }
 
 /// Rotation vector θ a of R (inverse of Rodrigues), robust near 0 and π.
