@@ -177,15 +177,15 @@ std::string error_in(const std::string& text, ConfigUse use, const std::vector<s
   return "";
 }
 
-// A value just outside a listed bound is refused, naming the key: for every
-// bounded key, in some config where the key applies (the string above, a
-// built-in example, or one of a few variants that use the rarer keys).
-TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
-  struct Base {
-    std::string text;
-    ConfigUse use;
-    std::vector<std::string> extra;
-  };
+/// A config text, what it is read for, and overrides: together they make
+/// every key of the table apply somewhere (the string above, the built-in
+/// examples, and variants that use the rarer keys).
+struct Base {
+  std::string text;
+  ConfigUse use;
+  std::vector<std::string> extra;
+};
+std::vector<Base> bases() {
   std::vector<Base> bases{{kString, ConfigUse::kSynth, {}}};
   for (const std::string& name : example_names())
     for (const ConfigUse use : {ConfigUse::kSimulate, ConfigUse::kStatic, ConfigUse::kSynth})
@@ -198,6 +198,11 @@ TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
   bases.push_back({cantilever, ConfigUse::kStatic,
                    {"beam.material={density=1000.0, young=1e6, shear_modulus=4e5}"}});
   bases.push_back({cantilever, ConfigUse::kStatic, {"beam.shape=arc", "beam.radius=1.0"}});
+  for (const char* end : {"start", "end"})
+    bases.push_back({cantilever, ConfigUse::kSimulate,
+                     {std::string("boundary.") + end + "=clamped",
+                      std::string("boundary.") + end +
+                          "_motion={displacement=[0.0, 0.0, 0.01], rotation=[0.0, 0.0, 0.1]}"}});
   bases.push_back({kString, ConfigUse::kSynth, {"losses.model=physical"}});
   bases.push_back({kString, ConfigUse::kSynth, {"losses.model=decay"}});
   bases.push_back({kString, ConfigUse::kSynth, {"excitation.type=pluck", "excitation.pluck=pulse"}});
@@ -215,6 +220,13 @@ TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
                               "{type=\"explicit\", area=1e-6, I2=1e-13, I3=1e-13}"})
     bases.push_back({with(kString, "diameter = 1e-3\n", ""), ConfigUse::kSynth,
                      {std::string("string.section=") + section}});
+  return bases;
+}
+
+// A value just outside a listed bound is refused, naming the key: for every
+// bounded key, in some config where the key applies.
+TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
+  const std::vector<Base> all = bases();
   int checked = 0;
   for (const ConfigKey& k : config_keys()) {
     const std::string path(k.path);
@@ -231,7 +243,7 @@ TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
     for (const double x : outside) {
       std::string last;
       bool refused = false;
-      for (const Base& b : bases) {
+      for (const Base& b : all) {
         std::vector<std::string> set = b.extra;
         set.push_back(path + "=" + text(x));
         last = error_in(b.text, b.use, set);
@@ -245,6 +257,34 @@ TEST(ConfigKeys, ValuesJustOutsideTheBoundsAreRefused) {
     }
   }
   EXPECT_GT(checked, 60);
+}
+
+// Every listed default is a value its key accepts: set explicitly, it reads
+// without error in some config where the key applies (a default of the wrong
+// type, outside its bounds or not among its choices fails here).
+TEST(ConfigKeys, EveryDefaultIsAValueItsKeyAccepts) {
+  const std::vector<Base> all = bases();
+  int checked = 0;
+  for (const ConfigKey& k : config_keys()) {
+    if (k.default_value.empty() || k.type == ConfigKey::Type::kTable) continue;
+    const std::string path(k.path);
+    const ConfigKey* parent = find_config_key(path.substr(0, path.rfind('.')));
+    if (parent && parent->type == ConfigKey::Type::kTables) continue;  // --set cannot address entries
+    bool accepted = false;
+    std::string last;
+    for (const Base& b : all) {
+      std::vector<std::string> set = b.extra;
+      set.push_back(path + "=" + std::string(k.default_value));
+      last = error_in(b.text, b.use, set);
+      if (last.empty()) {
+        accepted = true;
+        break;
+      }
+    }
+    EXPECT_TRUE(accepted) << path << " = " << k.default_value << " is refused everywhere; last: " << last;
+    ++checked;
+  }
+  EXPECT_GT(checked, 40);
 }
 
 }  // namespace

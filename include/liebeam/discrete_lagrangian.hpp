@@ -193,8 +193,9 @@ T evaluate_lagrangian(const L& ld, std::span<const Se3T<T>> g0, std::span<const 
 /// </pre>
 /// in local form: node_term = Δt m_a K(ξ_a), element_term = −Δt ℓ_e Φ(η_e)
 /// (it does not depend on g^{j+1}, which makes the scheme explicit). The
-/// global operator() is their sum. The constants (m_a, ℓ_e, η0_e, ℂ, 𝕁) are
-/// copied from the Discretisation, which need not outlive this object.
+/// global operator() is their sum. The terms are the Discretisation's
+/// (element_strain, element_energy, node_kinetic_energy); it is held by
+/// copy, so the one passed in need not outlive this object.
 template <typename Map>
 class BeamDiscreteLagrangian {
  public:

@@ -342,7 +342,6 @@ int static_equilibrium(const SimulateArgs& args) {
 /// The built-in default of `liebeam modes` with no config.
 constexpr const char* kDefaultModesExample = "steel-string";
 
-
 /// liebeam modes: static equilibrium from the initial poses ([string]: eq. 19
 /// exactly), then the linearised modes (modes.hpp) with the discrete strain
 /// of integrator.map; writes DIR/modes.json.
