@@ -81,19 +81,20 @@ JsonWriter& JsonWriter::raw_value(std::string_view text) {
   return *this;
 }
 
-JsonWriter& JsonWriter::begin_object(Layout layout) {
+void JsonWriter::open(bool object, Layout layout) {
   const bool inside_inline = !open_.empty() && !open_.back().block;
   before_value();
-  out_ += '{';
-  open_.push_back({true, layout == Layout::kBlock && !inside_inline, 0});
+  out_ += object ? '{' : '[';
+  open_.push_back({object, layout == Layout::kBlock && !inside_inline, 0});
+}
+
+JsonWriter& JsonWriter::begin_object(Layout layout) {
+  open(true, layout);
   return *this;
 }
 
 JsonWriter& JsonWriter::begin_array(Layout layout) {
-  const bool inside_inline = !open_.empty() && !open_.back().block;
-  before_value();
-  out_ += '[';
-  open_.push_back({false, layout == Layout::kBlock && !inside_inline, 0});
+  open(false, layout);
   return *this;
 }
 

@@ -73,6 +73,7 @@ class JsonWriter {
   };
   void before_value();  // separators, indentation; checks the key rule
   JsonWriter& raw_value(std::string_view text);
+  void open(bool object, Layout layout);
   void close(bool object);
 
   std::string out_;
