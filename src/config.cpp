@@ -426,21 +426,16 @@ class View {
   /// A choice key: one of its values; its default when absent.
   std::string choice_key(std::string_view k) const {
     const ConfigKey& c = spec(k);
-    std::vector<std::string> choices;
-    for (std::size_t b = 0; b <= c.values.size();) {
-      const std::size_t e = std::min(c.values.find('|', b), c.values.size());
-      choices.emplace_back(c.values.substr(b, e - b));
-      b = e + 1;
-    }
+    const std::vector<std::string_view> choices = c.choices();
     const auto v = opt_string(k);
     if (!v) {
       if (c.default_value.empty()) missing(k);
       return std::string(*parsed_default(c).get("x")->value<std::string>());
     }
-    for (const std::string& choice : choices)
+    for (const std::string_view choice : choices)
       if (*v == choice) return *v;
     std::string list;
-    for (const std::string& choice : choices) list += (list.empty() ? "" : ", ") + toml_quote(choice);
+    for (const std::string_view choice : choices) list += (list.empty() ? "" : ", ") + toml_quote(choice);
     fail_key(k, key(k) + " = " + toml_quote(*v) + " must be one of " + list);
   }
   /// A string key, else its default.
@@ -453,10 +448,7 @@ class View {
   /// A number key that has no default: its value if present (checked
   /// against its bounds), else none.
   std::optional<double> opt_number_key(std::string_view k) const {
-    if (!has(k)) {
-      find(k);
-      return std::nullopt;
-    }
+    if (!has(k)) return std::nullopt;
     return number_key(k);
   }
   /// A 3-vector key: its value, else its default (missing when it has none).

@@ -273,16 +273,25 @@ const ConfigKey* find_config_key(std::string_view path) {
   return nullptr;
 }
 
+std::vector<std::string_view> ConfigKey::choices() const {
+  std::vector<std::string_view> out;
+  if (type != Type::kChoice) return out;
+  for (std::size_t b = 0; b <= values.size();) {
+    const std::size_t e = std::min(values.find('|', b), values.size());
+    out.push_back(values.substr(b, e - b));
+    b = e + 1;
+  }
+  return out;
+}
+
 std::string ConfigKey::range() const {
   if (type == Type::kChoice) {
     std::string out;
-    for (std::size_t b = 0; b <= values.size();) {
-      const std::size_t e = std::min(values.find('|', b), values.size());
+    for (const std::string_view choice : choices()) {
       if (!out.empty()) out += " | ";
       out += '"';
-      out += values.substr(b, e - b);
+      out += choice;
       out += '"';
-      b = e + 1;
     }
     return out;
   }

@@ -39,18 +39,8 @@ std::string json_number(double x) {
   return buf;
 }
 
-void JsonWriter::before_value() {
-  if (open_.empty()) {
-    if (root_written_) throw std::logic_error("JsonWriter: a second root value");
-    root_written_ = true;
-    return;
-  }
+void JsonWriter::separate() {
   Level& top = open_.back();
-  if (top.object) {
-    if (!key_pending_) throw std::logic_error("JsonWriter: an object member without its key");
-    key_pending_ = false;  // key() wrote the separator and the name
-    return;
-  }
   if (top.count++) out_ += top.block ? "," : ", ";
   if (top.block) {
     out_ += '\n';
@@ -58,17 +48,26 @@ void JsonWriter::before_value() {
   }
 }
 
+void JsonWriter::before_value() {
+  if (open_.empty()) {
+    if (root_written_) throw std::logic_error("JsonWriter: a second root value");
+    root_written_ = true;
+    return;
+  }
+  if (open_.back().object) {
+    if (!key_pending_) throw std::logic_error("JsonWriter: an object member without its key");
+    key_pending_ = false;  // key() wrote the separator and the name
+    return;
+  }
+  separate();
+}
+
 JsonWriter& JsonWriter::key(std::string_view name) {
   if (open_.empty() || !open_.back().object)
     throw std::logic_error("JsonWriter: key \"" + std::string(name) + "\" outside an object");
   if (key_pending_)
     throw std::logic_error("JsonWriter: key \"" + std::string(name) + "\" after a key without value");
-  Level& top = open_.back();
-  if (top.count++) out_ += top.block ? "," : ", ";
-  if (top.block) {
-    out_ += '\n';
-    out_.append(2 * open_.size(), ' ');
-  }
+  separate();
   out_ += json_string(name);
   out_ += ": ";
   key_pending_ = true;

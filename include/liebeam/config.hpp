@@ -100,6 +100,8 @@ struct ConfigKey {
   double max = std::numeric_limits<double>::infinity();
   bool min_open = false, max_open = false;
 
+  /// kChoice: the choices, in order (empty for other types).
+  std::vector<std::string_view> choices() const;
   /// The range as text: "> 0", "[0, 30]", "\"a\" | \"b\"" (empty if none).
   std::string range() const;
 };

@@ -71,6 +71,7 @@ class JsonWriter {
     bool block = false;
     int count = 0;  // members written
   };
+  void separate();      // the next member's comma and indentation in the open container
   void before_value();  // separators, indentation; checks the key rule
   JsonWriter& raw_value(std::string_view text);
   void open(bool object, Layout layout);
