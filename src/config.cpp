@@ -419,9 +419,12 @@ class View {
     return *v;
   }
   long integer_key(std::string_view k) const { return static_cast<long>(number_key(k)); }
+  /// A boolean key, else its default (missing when it has none).
   bool boolean_key(std::string_view k) const {
     const ConfigKey& c = spec(k);
-    return boolean_or(k, parsed_default(c).get("x")->value_or(false));
+    if (has(k)) return boolean_or(k, false);  // the value, type-checked
+    if (c.default_value.empty()) missing(k);
+    return parsed_default(c).get("x")->value_or(false);
   }
   /// A choice key: one of its values; its default when absent.
   std::string choice_key(std::string_view k) const {
