@@ -34,8 +34,9 @@
 /// </pre>
 /// (G₂ is J_rᵀ(𝕁_ω Ω̇ + Ω × 𝕁_ω Ω) to second order). The cubic energy
 /// E₃ = ½q̇ᵀMq̇ + T₃ + ½qᵀKq + V₃ is an exact invariant of (1) when f = 0.
-/// The quadratic terms depend on the retraction of the discrete strain
-/// (`map`), not on how the nodes are perturbed beyond eq. 20.
+/// N₂ depends on the map of the discrete strain (`map`); the node
+/// coordinates are always those of eq. 20 (another parametrisation
+/// q → q + O(q²) would change N₂ by K times its second-order part).
 ///
 /// Evaluation. ∂³V is exact to round-off: each element's 12×12×12 tensor of
 /// third derivatives of ℓ_e Φ(η_e) in (q_e, q_{e+1}) comes from nested
