@@ -183,23 +183,16 @@ Eigen::VectorXd SecondOrderModel::acceleration(const Eigen::VectorXd& q,
   Eigen::VectorXd out = rhs.cwiseQuotient(linear_.mass);
   const Vector3& J = rotational_inertia_;
   for (int a = 0; a < static_cast<int>(index_.size()); ++a) {
-    // The rotation rows: ℓ_a (𝕁_ω + ½(ψ^𝕁_ω − 𝕁_ωψ^)) ψ̈ = rhs on the free components.
+    // The rotation rows: ℓ_a (𝕁_ω + ½(ψ^𝕁_ω − 𝕁_ωψ^)) ψ̈ = rhs. A node keeps
+    // all three rotations (free, pinned) or none (clamped).
+    if (index_[a][0] < 0) continue;
     const Vector3 psi = angular(node(q, a));
     const Matrix3 P = hat3<double>(psi);
     const Matrix3 A = node_length_[a] * (Matrix3(J.asDiagonal()) +
                                          0.5 * (P * J.asDiagonal() - J.asDiagonal() * P));
-    int free[3], m = 0;
-    for (int c = 0; c < 3; ++c)
-      if (index_[a][c] >= 0) free[m++] = c;
-    if (m == 0) continue;
-    Eigen::MatrixXd As(m, m);
-    Eigen::VectorXd bs(m);
-    for (int r = 0; r < m; ++r) {
-      bs[r] = rhs[index_[a][free[r]]];
-      for (int c = 0; c < m; ++c) As(r, c) = A(free[r], free[c]);
-    }
-    const Eigen::VectorXd x = As.partialPivLu().solve(bs);
-    for (int r = 0; r < m; ++r) out[index_[a][free[r]]] = x[r];
+    const Vector3 b(rhs[index_[a][0]], rhs[index_[a][1]], rhs[index_[a][2]]);
+    const Vector3 x = A.partialPivLu().solve(b);
+    for (int c = 0; c < 3; ++c) out[index_[a][c]] = x[c];
   }
   return out;
 }
