@@ -141,7 +141,7 @@ BENCHMARK(BM_Baseline_Rotation2x2)
     ->Args({400, 4})
     ->Unit(benchmark::kMillisecond);
 
-/// `liebeam synth` with no config: the piano-c4 example (N = 50: 37 modes), 1 s.
+/// The piano-c4 example as it is (its own elements), 0.25 s.
 void BM_ModalSynthPianoC4(benchmark::State& state) {
   liebeam::SimulationConfig cfg = liebeam::parse_config(
       liebeam::example_config("piano-c4"), "<piano-c4>", {"audio.duration=0.25"},
@@ -154,8 +154,44 @@ void BM_ModalSynthPianoC4(benchmark::State& state) {
     steps = r.internal_steps;
   }
   set_counters(state, steps * synth.basis().size());
+  state.counters["modes"] = synth.basis().size();
 }
 BENCHMARK(BM_ModalSynthPianoC4)->Unit(benchmark::kMillisecond);
+
+/// Order 1 against order 2 (Volterra, synthesis.hpp) on `liebeam synth`'s
+/// default: piano-c4 at 200 elements, strike, 0.25 s, the lowest `modes`
+/// transverse modes (0: all 54 below Nyquist). Order 1 records the velocity
+/// at 0.8 L, order 2 the axial bridge force (its own output). Counters: `rtf`,
+/// `modes` (order 1), `terms` (quadratic source terms per internal step),
+/// `modes2` (order-2 modes). The basis (eigen-solve and coefficients) is built
+/// outside the timed loop. Args: order, modes, oversampling.
+void BM_VolterraPianoC4(benchmark::State& state) {
+  const int order = static_cast<int>(state.range(0)), modes = static_cast<int>(state.range(1)),
+            os = static_cast<int>(state.range(2));
+  liebeam::SimulationConfig cfg = liebeam::parse_config(
+      liebeam::example_config("piano-c4"), "<piano-c4>",
+      {"string.elements=200", "audio.duration=0.25", "synth.order=" + std::to_string(order),
+       "audio.modes=" + std::to_string(modes), "audio.oversampling=" + std::to_string(os),
+       order == 2 ? "audio.quantity=\"axial-bridge-force\"" : "audio.quantity=\"velocity\""},
+      liebeam::ConfigUse::kSynth);
+  liebeam::ModalSynthesizer synth(liebeam::modal_basis(cfg), *cfg.excitation, *cfg.audio);
+  long steps = 0;
+  for (auto _ : state) {
+    liebeam::SynthesisResult r = synth.run();
+    benchmark::DoNotOptimize(r.channels[0].data());
+    steps = r.internal_steps;
+  }
+  set_counters(state, steps * synth.basis().size());
+  state.counters["modes"] = synth.basis().size();
+  state.counters["terms"] = static_cast<double>(synth.basis().second.source_terms());
+  state.counters["modes2"] = synth.basis().second.size();
+}
+BENCHMARK(BM_VolterraPianoC4)
+    ->ArgNames({"order", "modes", "os"})
+    ->ArgsProduct({{1, 2}, {10, 20, 30, 40, 0}, {1}})
+    ->Args({1, 0, 2})
+    ->Args({2, 0, 2})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -210,6 +210,7 @@ const char* to_string(AudioOptions::Quantity q) {
     case AudioOptions::Quantity::kDisplacement: return "displacement";
     case AudioOptions::Quantity::kVelocity: return "velocity";
     case AudioOptions::Quantity::kBridgeForce: return "bridge-force";
+    case AudioOptions::Quantity::kAxialBridgeForce: return "axial-bridge-force";
   }
   return "?";
 }

@@ -1021,6 +1021,14 @@ StaticOptions read_static(const View& v) {
   return o;
 }
 
+/// [synth]: SynthOptions of `liebeam synth` (checked for every command).
+SynthOptions read_synth(const View& v) {
+  SynthOptions o;
+  o.order = static_cast<int>(v.integer_key("order"));
+  library_check(v.where(), [&] { o.validate(); });
+  return o;
+}
+
 OutputOptions read_output(const View& v) {
   OutputOptions o;
   o.dir = v.string_key("dir");
@@ -1170,7 +1178,8 @@ AudioOptions read_audio(const View& v) {
   const std::string q = v.choice_key("quantity");
   a.quantity = q == "displacement" ? AudioOptions::Quantity::kDisplacement
              : q == "velocity"     ? AudioOptions::Quantity::kVelocity
-                                   : AudioOptions::Quantity::kBridgeForce;
+             : q == "bridge-force" ? AudioOptions::Quantity::kBridgeForce
+                                   : AudioOptions::Quantity::kAxialBridgeForce;
   a.direction = read_transverse(v, "direction");
   a.file = v.string_key("file");
   if (a.file.empty() || a.file.find('/') != std::string::npos)
@@ -1272,6 +1281,7 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
   }
   cfg.output = read_output(top.table("output"));
   cfg.statics = read_static(top.table("static"));
+  cfg.synth = read_synth(top.table("synth"));
 
   library_check(ctx->source, [&] { cfg.model.validate(); });
   check_used(root, schema(), "", ctx);

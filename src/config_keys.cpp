@@ -226,13 +226,16 @@ constexpr ConfigKey kKeys[] = {
     integer("audio.oversampling", "4", "Internal steps per output sample: Δt = 1/(sample_rate · oversampling).", 1, 64),
     positive("audio.duration", "1.0", "Seconds of sound."),
     numbers("audio.pickups", "[0.8]", "Fractions of the length in (0, 1), one WAV channel each."),
-    choice("audio.quantity", "\"velocity\"", "displacement|velocity|bridge-force", "displacement [m], velocity [m/s], or bridge-force [N]: the transverse force on the end pin (one channel)."),
+    choice("audio.quantity", "\"velocity\"", "displacement|velocity|bridge-force|axial-bridge-force", "displacement [m], velocity [m/s], bridge-force [N]: the transverse force on the end pin, or axial-bridge-force [N]: its longitudinal force (along E₁) minus the equilibrium's −T, where phantom partials live (bridge forces: one channel)."),
     vector("audio.direction", "[0, 1, 0]", "Unit, ⟂ E₁: the transverse direction the pickups measure."),
     string("audio.file", "\"sound.wav\"", "A plain file name, written in the output folder."),
     choice("audio.format", "\"float\"", "float|pcm24", "32-bit float or 24-bit PCM."),
     boolean("audio.normalize", "true", "Peak at −1 dBFS; false: samples = value × gain."),
     positive("audio.gain", "1.0", "Only with normalize = false."),
     integer("audio.modes", "0", "`liebeam synth` only: 0 = every mode below the output Nyquist frequency, else the lowest N of those.", 0, 1e6),
+    // ---------------------------------------------------------------- [synth]
+    table("synth", "`liebeam synth`: how the modal synthesis solves the string (other commands check it and ignore it)."),
+    integer("synth.order", "1", "Volterra order. 1: the linear modal synthesis; 2: adds the axial motion and the longitudinal force that pairs of transverse modes drive (phantom partials at f_m ± f_n; no pitch glide, which is of order 3).", 1, 2),
 };
 
 const char* type_name(T t) {

@@ -20,7 +20,7 @@ ModalBasis modal_basis(const SimulationConfig& cfg) {
   if (!cfg.excitation) throw std::invalid_argument("synthesis: the config has no [excitation]");
   if (!cfg.audio) throw std::invalid_argument("synthesis: the config has no [audio] options");
   return modal_basis(cfg.model, *cfg.string, *cfg.excitation, cfg.losses, *cfg.audio,
-                     cfg.integrator.map);
+                     cfg.integrator.map, cfg.synth);
 }
 
 }  // namespace liebeam

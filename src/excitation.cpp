@@ -252,7 +252,8 @@ AudioRecorder::AudioRecorder(const NonlinearString& string, const AudioOptions& 
     : s_(string), audio_(audio) {
   audio_.validate();
   const int N = s_.elements();
-  if (audio_.quantity == AudioOptions::Quantity::kBridgeForce) {
+  using Quantity = AudioOptions::Quantity;
+  if (audio_.quantity == Quantity::kBridgeForce || audio_.quantity == Quantity::kAxialBridgeForce) {
     channels_.resize(1);
   } else {
     for (double p : audio_.pickups) {
@@ -281,15 +282,20 @@ double AudioRecorder::value(const Integrator& integrator, int c) const {
       const double vb = (g[a + 1].R * linear(xi[a + 1])).dot(d);
       return (1 - frac_[c]) * va + frac_[c] * vb;
     }
-    case AudioOptions::Quantity::kBridgeForce: {
+    case AudioOptions::Quantity::kBridgeForce:
+    case AudioOptions::Quantity::kAxialBridgeForce: {
       const Discretisation& disc = integrator.discretisation();
       const int e = disc.elements() - 1;
-      const Vector6 eta = with_retraction(disc.map(), [&](auto m) {
+      const bool axial = audio_.quantity == AudioOptions::Quantity::kAxialBridgeForce;
+      return with_retraction(disc.map(), [&](auto m) {
         using Map = decltype(m);
-        return discrete_strain<Map, double>(g[e], g[e + 1], disc.element_length(e));
+        if (!axial) return -d.dot(disc.stress_force<Map, double>(e, g[e], g[e + 1]));
+        // Along E₁, from the equilibrium's value (R = I, r = equilibrium).
+        const Se3 ga(Matrix3::Identity(), s_.equilibrium[e]),
+            gb(Matrix3::Identity(), s_.equilibrium[e + 1]);
+        return -(disc.stress_force<Map, double>(e, g[e], g[e + 1]) -
+                 disc.stress_force<Map, double>(e, ga, gb)).x();
       });
-      const Vector6 lambda = disc.stress(e, eta);
-      return -d.dot(g[e].R * linear(lambda));
     }
   }
   return 0;

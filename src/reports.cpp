@@ -180,6 +180,25 @@ std::string synth_json(const ModalBasis& basis, const SynthesisResult& r,
   w.member("elements", elements);
   w.member("map", to_string(map));
   w.end_object();
+  w.member("order", basis.order);
+  w.key("second_order");
+  if (basis.order == 2) {
+    const SecondOrderModes& s = basis.second;
+    int axial = 0, torsional = 0;
+    for (ModeKind k : s.kind) (k == ModeKind::kAxial ? axial : torsional) += 1;
+    w.begin_object(Layout::kInline);
+    w.member("modes", s.size()).member("axial", axial).member("torsional", torsional);
+    w.member("candidates", s.candidates).member("pairs", s.pairs);
+    w.member("terms", s.source_terms());
+    w.member("stiffness_terms", s.stiffness.size()).member("gyroscopic_terms", s.gyroscopic.size());
+    w.member("inertial_terms", s.inertial.size());
+    w.member("axial_bridge_rank", s.axial_bridge_hessian.rows());
+    w.member("highest_hz", s.omega.empty() ? 0.0 : s.omega.back() / two_pi);
+    w.member("setup_seconds", s.setup_seconds);
+    w.end_object();
+  } else {
+    w.null();
+  }
   w.member("internal_steps", r.internal_steps);
   w.member("setup_seconds", basis.setup_seconds);
   w.member("wall_seconds", r.wall_seconds);

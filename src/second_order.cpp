@@ -28,14 +28,6 @@ Vector6T<Jet6x6x6> seed(bool x, bool y, bool z) {
   return s;
 }
 
-/// g(q) of eq. 20: (R⁰ exp(ψ^), r⁰ + R⁰ u).
-template <typename T>
-Se3T<T> displaced(const Se3& g0, const Vector6T<T>& q) {
-  const Matrix3T<T> R0 = g0.R.cast<T>();
-  return Se3T<T>(Matrix3T<T>(R0 * so3_exp<T>(Vector3T<T>(angular(q)))),
-                 Vector3T<T>(g0.r.cast<T>() + R0 * linear(q)));
-}
-
 /// ∂³(ℓ_e Φ(η_e)) in (q_a, q_b) at q = 0, index (i·12 + j)·12 + k, symmetric.
 template <typename Map>
 std::vector<double> element_third_derivatives(const Discretisation& d, int e, const Se3& ga,
@@ -51,7 +43,7 @@ std::vector<double> element_third_derivatives(const Discretisation& d, int e, co
     const Vector6T<Jet6x6x6> qa = seed(!p[0], !p[1], !p[2]);
     const Vector6T<Jet6x6x6> qb = seed(p[0], p[1], p[2]);
     const Jet6x6x6 E = d.element_energy<Jet6x6x6>(
-        e, d.element_strain<Map, Jet6x6x6>(e, displaced(ga, qa), displaced(gb, qb)));
+        e, d.element_strain<Map, Jet6x6x6>(e, displaced_pose(ga, qa), displaced_pose(gb, qb)));
     const int ox = p[0] ? 6 : 0, oy = p[1] ? 6 : 0, oz = p[2] ? 6 : 0;
     for (int l = 0; l < 6; ++l)
       for (int k = 0; k < 6; ++k)
@@ -108,6 +100,21 @@ Vector6 SecondOrderModel::node(const Eigen::VectorXd& q, int a) const {
 
 Eigen::VectorXd SecondOrderModel::potential_force(const Eigen::VectorXd& u,
                                                   const Eigen::VectorXd& v) const {
+  return potential_force_rows(u, v, nullptr);
+}
+
+Eigen::VectorXd SecondOrderModel::potential_force(const Eigen::VectorXd& u,
+                                                  const Eigen::VectorXd& v,
+                                                  const std::vector<char>& rows) const {
+  if (static_cast<int>(rows.size()) != dofs())
+    throw std::invalid_argument("second-order model: rows has " + std::to_string(rows.size()) +
+                                " entries for " + std::to_string(dofs()) + " dofs");
+  return potential_force_rows(u, v, &rows);
+}
+
+Eigen::VectorXd SecondOrderModel::potential_force_rows(const Eigen::VectorXd& u,
+                                                       const Eigen::VectorXd& v,
+                                                       const std::vector<char>* rows) const {
   check_size(u, "u");
   check_size(v, "v");
   Eigen::VectorXd out = Eigen::VectorXd::Zero(dofs());
@@ -119,7 +126,7 @@ Eigen::VectorXd SecondOrderModel::potential_force(const Eigen::VectorXd& u,
     const double* t = third_[e].data();
     for (int i = 0; i < 12; ++i) {
       const int I = index_[a + i / 6][i % 6];
-      if (I < 0) continue;
+      if (I < 0 || (rows && !(*rows)[I])) continue;
       double s = 0;
       for (int j = 0; j < 12; ++j) {
         const double* row = t + (i * 12 + j) * 12;
@@ -200,7 +207,7 @@ Eigen::VectorXd SecondOrderModel::acceleration(const Eigen::VectorXd& q,
 std::vector<Se3> SecondOrderModel::poses(const Eigen::VectorXd& q) const {
   check_size(q, "q");
   std::vector<Se3> out(g0_.size());
-  for (int a = 0; a < static_cast<int>(g0_.size()); ++a) out[a] = displaced(g0_[a], node(q, a));
+  for (int a = 0; a < static_cast<int>(g0_.size()); ++a) out[a] = displaced_pose(g0_[a], node(q, a));
   return out;
 }
 

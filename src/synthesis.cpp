@@ -4,13 +4,18 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <tuple>
 #include <numbers>
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/Dense>
+
 #include "liebeam/autodiff.hpp"  // Jet6x6
 #include "liebeam/discretisation.hpp"
 #include "liebeam/modes.hpp"
+#include "liebeam/second_order.hpp"
 
 namespace liebeam {
 namespace {
@@ -78,6 +83,40 @@ Eigen::Matrix<double, 3, 12> pin_force_derivative(const Discretisation& d, const
   return H;
 }
 
+/// The axial pin force F_ax(q) = −E₁·R_{N−1} n_{N−1} of (3a) about the poses
+/// (ga, gb) of the last element, in the eq. 20 coordinates (q_a, q_b) of its
+/// nodes: gradient and Hessian (nested Jets; inner = x, outer = y; one pass
+/// per pair of nodes).
+template <typename Map>
+void axial_force_expansion(const Discretisation& d, const Se3& ga, const Se3& gb,
+                           Eigen::Matrix<double, 12, 1>* gradient,
+                           Eigen::Matrix<double, 12, 12>* hessian) {
+  const int e = d.elements() - 1;
+  auto seed = [](bool inner, bool outer) {
+    Vector6T<Jet6x6> s;
+    for (int i = 0; i < 6; ++i) {
+      s[i] = Jet6x6(0.0);
+      if (inner) s[i].a.v[i] = 1;
+      if (outer) s[i].v[i].a = 1;
+    }
+    return s;
+  };
+  // (x node, y node): (a, a), (a, b), (b, b).
+  const int passes[3][2] = {{0, 0}, {0, 1}, {1, 1}};
+  for (const auto& p : passes) {
+    const Vector6T<Jet6x6> qa = seed(p[0] == 0, p[1] == 0), qb = seed(p[0] == 1, p[1] == 1);
+    const Jet6x6 F = -d.stress_force<Map, Jet6x6>(e, displaced_pose(ga, qa), displaced_pose(gb, qb)).x();
+    const int ox = 6 * p[0], oy = 6 * p[1];
+    for (int i = 0; i < 6; ++i) {
+      if (p[0] == p[1]) (*gradient)[ox + i] = F.a.v[i];
+      for (int k = 0; k < 6; ++k) {
+        (*hessian)(oy + k, ox + i) = F.v[k].v[i];
+        (*hessian)(ox + i, oy + k) = F.v[k].v[i];
+      }
+    }
+  }
+}
+
 /// Element of the reference containing the fraction ξ of the length, and the
 /// weight of its end node: x = (1 − w) X_e + w X_{e+1}.
 std::pair<int, double> locate(const BeamModel& model, double xi) {
@@ -99,7 +138,126 @@ double along(const Mode& m, const std::pair<int, double>& at, const Vector3& d) 
   return d.dot(u);
 }
 
+/// Mode m's shape as a vector over the free dofs of `lin`.
+Eigen::VectorXd dof_vector(const Mode& m, const Linearisation& lin) {
+  Eigen::VectorXd x(static_cast<Eigen::Index>(lin.dof_node.size()));
+  for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = m.shape[lin.dof_node[i]][lin.dof_component[i]];
+  return x;
+}
+
+/// The order-2 modes reached from the basis' modes and the terms C, D, E of
+/// (4) (synthesis.hpp): every axial and torsional mode is a candidate; the
+/// coefficients are projections of N₂ and G₂ onto the candidates, computed on
+/// the dofs where a candidate is not zero; the modes with a term are kept.
+void add_second_order_modes(const SecondOrderModel& model2, const ModesResult& modes,
+                            const ModalBasis& b, SecondOrderModes* out) {
+  const Linearisation& lin = model2.linear();
+  const int M = b.size();
+  std::vector<int> candidate;
+  for (int i = 0; i < static_cast<int>(modes.modes.size()); ++i)
+    if (modes.modes[i].kind == ModeKind::kAxial || modes.modes[i].kind == ModeKind::kTorsional)
+      candidate.push_back(i);
+  const int K = static_cast<int>(candidate.size());
+  out->candidates = K;
+  out->pairs = M * (M + 1) / 2;
+  out->pickup.assign(b.pickup.size(), {});
+  if (K == 0) return;
+  std::vector<Eigen::VectorXd> phi;
+  for (int i = 0; i < M; ++i) phi.push_back(dof_vector(modes.modes[b.mode[i]], lin));
+  Eigen::MatrixXd targets(model2.dofs(), K);
+  for (int k = 0; k < K; ++k) targets.col(k) = dof_vector(modes.modes[candidate[k]], lin);
+  // The dofs where some candidate is not zero (above its round-off).
+  const double scale = targets.cwiseAbs().maxCoeff();
+  std::vector<char> rows(model2.dofs(), 0);
+  std::vector<int> support, rotation_support;
+  for (int i = 0; i < model2.dofs(); ++i)
+    if (targets.row(i).cwiseAbs().maxCoeff() > 1e-12 * scale) {
+      rows[i] = 1;
+      support.push_back(i);
+      if (lin.dof_component[i] < 3) rotation_support.push_back(i);
+    }
+  // φ_kᵀ f on the dofs `on`: column j of the compact matrix is dof on[j]'s row.
+  auto compact = [&](const std::vector<int>& on) {
+    Eigen::MatrixXd t(K, static_cast<Eigen::Index>(on.size()));
+    for (size_t j = 0; j < on.size(); ++j) t.col(static_cast<Eigen::Index>(j)) = targets.row(on[j]).transpose();
+    return t;
+  };
+  const Eigen::MatrixXd on_support = compact(support), on_rotations = compact(rotation_support);
+  auto project = [&](const std::vector<int>& on, const Eigen::VectorXd& f) -> Eigen::VectorXd {
+    Eigen::VectorXd g(static_cast<Eigen::Index>(on.size()));
+    for (size_t j = 0; j < on.size(); ++j) g[static_cast<Eigen::Index>(j)] = f[on[j]];
+    return (&on == &support ? on_support : on_rotations) * g;
+  };
+  // C: one column per pair (m ≤ n), doubled for m < n (the sum runs over both orders).
+  std::vector<std::pair<int, int>> pairs;
+  Eigen::MatrixXd C(K, out->pairs);
+  for (int m = 0; m < M; ++m)
+    for (int n = m; n < M; ++n) {
+      C.col(static_cast<Eigen::Index>(pairs.size())) =
+          (m == n ? 1.0 : 2.0) * project(support, model2.potential_force(phi[m], phi[n], rows));
+      pairs.emplace_back(m, n);
+    }
+  const double largest = C.cwiseAbs().maxCoeff();
+  const double floor = 1e-9 * largest;
+  std::vector<QuadraticTerm> stiffness, gyroscopic, inertial;
+  for (int p = 0; p < out->pairs; ++p)
+    for (int k = 0; k < K; ++k)
+      if (std::abs(C(k, p)) > floor) stiffness.push_back({k, pairs[p].first, pairs[p].second, C(k, p)});
+  // D (the symmetric form of G₂'s velocity part) and E (G₂'s ψ, ψ̈ part):
+  // rotation rows only.
+  if (!rotation_support.empty()) {
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(model2.dofs());
+    std::vector<Eigen::VectorXd> gv;
+    for (int m = 0; m < M; ++m) gv.push_back(model2.inertial_force(zero, phi[m], zero));
+    for (int p = 0; p < out->pairs; ++p) {
+      const auto [m, n] = pairs[p];
+      const Eigen::VectorXd f = m == n ? gv[m]
+                                       : Eigen::VectorXd(model2.inertial_force(zero, phi[m] + phi[n], zero) -
+                                                         gv[m] - gv[n]);
+      const Eigen::VectorXd c = project(rotation_support, f);
+      const double w = b.omega[m] * b.omega[n];
+      for (int k = 0; k < K; ++k)
+        if (std::abs(c[k]) * w > floor) gyroscopic.push_back({k, m, n, c[k]});
+    }
+    for (int m = 0; m < M; ++m)
+      for (int n = 0; n < M; ++n) {
+        const Eigen::VectorXd c = project(rotation_support, model2.inertial_force(phi[m], zero, phi[n]));
+        const double w = b.omega[n] * b.omega[n];
+        for (int k = 0; k < K; ++k)
+          if (std::abs(c[k]) * w > floor) inertial.push_back({k, m, n, c[k]});
+      }
+  }
+  // Keep the candidates with a term, renumbered in ascending ω.
+  std::vector<int> kept(K, -1);
+  for (const auto* list : {&stiffness, &gyroscopic, &inertial})
+    for (const QuadraticTerm& t : *list) kept[t.k] = 0;
+  for (int k = 0; k < K; ++k)
+    if (kept[k] == 0) {
+      kept[k] = out->size();
+      const Mode& mode = modes.modes[candidate[k]];
+      out->omega.push_back(mode.omega);
+      out->n.push_back(mode.n);
+      out->kind.push_back(mode.kind);
+      out->mode.push_back(candidate[k]);
+    }
+  auto renumber = [&](std::vector<QuadraticTerm> list, std::vector<QuadraticTerm>* to) {
+    for (QuadraticTerm& t : list) t.k = kept[t.k];
+    std::sort(list.begin(), list.end(), [](const QuadraticTerm& x, const QuadraticTerm& y) {
+      return std::tie(x.k, x.m, x.n) < std::tie(y.k, y.m, y.n);
+    });
+    *to = std::move(list);
+  };
+  renumber(std::move(stiffness), &out->stiffness);
+  renumber(std::move(gyroscopic), &out->gyroscopic);
+  renumber(std::move(inertial), &out->inertial);
+}
+
 }  // namespace
+
+void SynthOptions::validate() const {
+  if (order != 1 && order != 2)
+    invalid("synthesis: order = " + std::to_string(order) + " violates order ∈ {1, 2}");
+}
 
 OscillatorStep OscillatorStep::make(double omega, double sigma, double h) {
   if (!(omega > 0 && std::isfinite(omega))) invalid("oscillator: omega = " + num(omega) + " violates > 0");
@@ -153,6 +311,53 @@ void ModalBasis::validate() const {
   if (pickup.empty()) invalid("modal basis: no pickups");
   for (const auto& p : pickup) same(p.size(), "pickup");
   if (!continuum_omega.empty()) same(continuum_omega.size(), "continuum_omega");
+  if (!axial_bridge.empty()) same(axial_bridge.size(), "axial_bridge");
+  if (!initial_velocity.empty()) same(initial_velocity.size(), "initial_velocity");
+  for (double v : initial_velocity)
+    if (!std::isfinite(v)) invalid("modal basis: an initial velocity is not finite");
+  if (!mode.empty()) same(mode.size(), "mode");
+  if (order != 1 && order != 2)
+    invalid("modal basis: order = " + std::to_string(order) + " violates order ∈ {1, 2}");
+  const size_t k2 = second.omega.size();
+  auto same2 = [&](size_t k, const char* name) {
+    if (k != k2)
+      invalid(std::string("modal basis: second.") + name + " has " + std::to_string(k) +
+              " entries for " + std::to_string(k2) + " order-2 modes");
+  };
+  same2(second.sigma.size(), "sigma");
+  same2(second.initial.size(), "initial");
+  same2(second.bridge.size(), "bridge");
+  same2(second.axial_bridge.size(), "axial_bridge");
+  if (k2 > 0 || !second.pickup.empty()) {
+    if (second.pickup.size() != pickup.size())
+      invalid("modal basis: second.pickup has " + std::to_string(second.pickup.size()) +
+              " pickups for " + std::to_string(pickup.size()));
+    for (const auto& p : second.pickup) same2(p.size(), "pickup");
+  }
+  for (size_t k = 0; k < k2; ++k)
+    if (!(second.omega[k] > 0 && std::isfinite(second.omega[k]) && second.sigma[k] >= 0 &&
+          second.sigma[k] < second.omega[k]))
+      invalid("modal basis: order-2 mode " + std::to_string(k) + " has omega = " +
+              num(second.omega[k]) + ", sigma = " + num(second.sigma[k]) +
+              " (needs 0 ≤ sigma < omega)");
+  auto terms = [&](const std::vector<QuadraticTerm>& list, const char* name) {
+    for (const QuadraticTerm& t : list)
+      if (t.m < 0 || t.n < 0 || static_cast<size_t>(t.m) >= m || static_cast<size_t>(t.n) >= m ||
+          t.k < 0 || static_cast<size_t>(t.k) >= k2 || !std::isfinite(t.c))
+        invalid(std::string("modal basis: a term of second.") + name + " is out of range or not finite");
+  };
+  terms(second.stiffness, "stiffness");
+  terms(second.gyroscopic, "gyroscopic");
+  terms(second.inertial, "inertial");
+  const auto& W = second.axial_bridge_hessian;
+  const auto& S = second.axial_bridge_shapes;
+  if (W.rows() != W.cols() || S.rows() != W.rows() || (S.rows() > 0 && S.cols() != static_cast<Eigen::Index>(m)))
+    invalid("modal basis: second.axial_bridge_hessian is " + std::to_string(W.rows()) + "×" +
+            std::to_string(W.cols()) + ", second.axial_bridge_shapes " + std::to_string(S.rows()) +
+            "×" + std::to_string(S.cols()) + " (needs r×r and r×" + std::to_string(m) + ")");
+  if (!W.allFinite() || !S.allFinite()) invalid("modal basis: the axial bridge form is not finite");
+  if (order == 1 && (k2 > 0 || S.rows() > 0))
+    invalid("modal basis: order 1 with order-2 modes or terms");
   for (size_t i = 0; i < m; ++i) {
     if (!(omega[i] > 0 && std::isfinite(omega[i])))
       invalid("modal basis: omega[" + std::to_string(i) + "] = " + num(omega[i]) + " violates > 0");
@@ -167,12 +372,16 @@ void ModalBasis::validate() const {
 
 ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
                        const Excitation& excitation, const Losses& losses,
-                       const AudioOptions& audio, RetractionKind map) {
+                       const AudioOptions& audio, RetractionKind map, const SynthOptions& synth) {
   const auto start = std::chrono::steady_clock::now();
   model.validate();
   excitation.validate();
   losses.validate();
   audio.validate();
+  synth.validate();
+  if (synth.order == 2 && losses.model == Losses::Model::kPhysical)
+    invalid("synthesis: synth.order = 2 does not support losses.model = \"physical\" (its laws are "
+            "for transverse waves; the order-2 modes are axial or torsional): use decay or t60");
   if (model.start != Support::kPinned || model.end != Support::kPinned)
     invalid("synthesis: the string must be pinned at both ends");
   if (!(string.length > 0 && string.stretch > 0 && string.tension > 0))
@@ -185,13 +394,30 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
     throw std::runtime_error("synthesis: the string's equilibrium is unstable (" +
                              std::to_string(modes.unstable_modes) + " negative eigenvalues)");
 
-  // Pin force derivative (3) of the last element.
+  // Pin force derivatives (3) and (3a) of the last element.
   const Discretisation d(model, map);
+  const int N = model.elements();
   Eigen::Matrix<double, 3, 12> H;
+  Eigen::Matrix<double, 12, 1> axial_gradient;
+  Eigen::Matrix<double, 12, 12> axial_hessian;
   with_retraction(map, [&](auto m) {
     using Map = decltype(m);
-    H = pin_force_derivative<Map>(d, g[model.elements() - 1], g[model.elements()]);
+    H = pin_force_derivative<Map>(d, g[N - 1], g[N]);
+    axial_force_expansion<Map>(d, g[N - 1], g[N], &axial_gradient, &axial_hessian);
   });
+  auto last_element = [&](const Mode& m) {
+    Eigen::Matrix<double, 12, 1> phi;
+    phi << m.shape[N - 1], m.shape[N];
+    return phi;
+  };
+  // β of (3a); exactly 0 below round-off of |∇F_ax| |φ| (the straight
+  // string's transverse modes), so that an order-1 axial force is silent
+  // rather than normalised round-off.
+  auto axial_weight = [&](const Mode& m) {
+    const Eigen::Matrix<double, 12, 1> phi = last_element(m);
+    const double beta = axial_gradient.dot(phi);
+    return std::abs(beta) <= 1e-9 * axial_gradient.norm() * phi.norm() ? 0.0 : beta;
+  };
 
   // Loss parameters of the stretched string (μ = ρA/(1+α); the diameter of
   // the solid circle with the section's ρJ₁/ρA = r²/2).
@@ -213,7 +439,8 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
   b.length = string.length;
   b.pickup.assign(audio.pickups.size(), {});
   double static_compliance = 0;  // Σ e²/ω² over the plane(s): d·u(x0) per unit force
-  for (const Mode& m : modes.modes) {
+  for (int index = 0; index < static_cast<int>(modes.modes.size()); ++index) {
+    const Mode& m = modes.modes[index];
     if (m.kind != ModeKind::kTransverse && m.kind != ModeKind::kShear) continue;
     const double dp = m.plane == 2 ? de.y() : de.z();
     if (std::abs(dp) <= 1e-12) continue;
@@ -231,9 +458,9 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
     b.plane.push_back(m.plane);
     b.excitation.push_back(e);
     for (size_t p = 0; p < at_pickup.size(); ++p) b.pickup[p].push_back(along(m, at_pickup[p], dout));
-    Eigen::Matrix<double, 12, 1> phi;
-    phi << m.shape[model.elements() - 1], m.shape[model.elements()];
-    b.bridge.push_back(-dout.dot(H * phi));
+    b.bridge.push_back(-dout.dot(H * last_element(m)));
+    b.axial_bridge.push_back(axial_weight(m));
+    b.mode.push_back(index);
     b.initial.push_back(e / (m.omega * m.omega));  // scaled below
     b.continuum_omega.push_back(2 * std::numbers::pi * continuum.frequency_hz(m.kind, m.n, m.plane));
   }
@@ -244,6 +471,44 @@ ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
       excitation.type == Excitation::Type::kPluck && excitation.pluck == Excitation::PluckShape::kRelease;
   const double P0 = release ? excitation.amplitude / static_compliance : 0;
   for (double& q : b.initial) q *= P0;
+  b.order = synth.order;
+  if (synth.order == 2) {
+    const auto start2 = std::chrono::steady_clock::now();
+    const SecondOrderModel model2(model, map, g);
+    SecondOrderModes& s = b.second;
+    add_second_order_modes(model2, modes, b, &s);
+    // Per-mode data of the reached modes.
+    const double b1 = losses.model == Losses::Model::kNone ? 0.0 : decay_coefficients(losses, lp).first;
+    for (int k = 0; k < s.size(); ++k) {
+      const Mode& m = modes.modes[s.mode[k]];
+      s.sigma.push_back(b1);
+      for (size_t p = 0; p < at_pickup.size(); ++p) s.pickup[p].push_back(along(m, at_pickup[p], dout));
+      s.bridge.push_back(-dout.dot(H * last_element(m)));
+      s.axial_bridge.push_back(axial_weight(m));
+    }
+    // The quadratic part of (3a) on the last element's dofs that move.
+    Eigen::Matrix<double, 12, Eigen::Dynamic> shapes(12, b.size());
+    for (int i = 0; i < b.size(); ++i) shapes.col(i) = last_element(modes.modes[b.mode[i]]);
+    const double largest = shapes.cwiseAbs().maxCoeff();
+    std::vector<int> moving;
+    for (int r = 0; r < 12; ++r)
+      if (shapes.row(r).cwiseAbs().maxCoeff() > 1e-12 * largest) moving.push_back(r);
+    const int r = static_cast<int>(moving.size());
+    s.axial_bridge_shapes.resize(r, b.size());
+    s.axial_bridge_hessian.resize(r, r);
+    for (int i = 0; i < r; ++i) {
+      s.axial_bridge_shapes.row(i) = shapes.row(moving[i]);
+      for (int j = 0; j < r; ++j) s.axial_bridge_hessian(i, j) = 0.5 * axial_hessian(moving[i], moving[j]);
+    }
+    // A release starts from the order-2 static solution.
+    s.initial.assign(s.size(), 0.0);
+    if (release) {
+      for (const QuadraticTerm& t : s.stiffness)
+        s.initial[t.k] -= t.c * b.initial[t.m] * b.initial[t.n];
+      for (int k = 0; k < s.size(); ++k) s.initial[k] /= s.omega[k] * s.omega[k];
+    }
+    s.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start2).count();
+  }
   b.validate();
   b.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return b;
@@ -278,12 +543,69 @@ ModalSynthesizer::ModalSynthesizer(ModalBasis basis, Excitation excitation, Audi
     g1v_[i] = s.gamma1[1] * e;
     compliance_ += s.gamma1[0] * e * e;
   }
+  // Order 2: the same exact update per reached mode (any ω: the update is
+  // exact for a source linear over the step, whatever ωh), and the terms.
+  const SecondOrderModes& s2 = basis_.second;
+  const int k2 = s2.size();
+  for (auto* a : {&b11_, &b12_, &b21_, &b22_, &h0q_, &h0v_, &h1q_, &h1v_}) a->resize(k2);
+  for (int k = 0; k < k2; ++k) {
+    const OscillatorStep s = OscillatorStep::make(s2.omega[k], s2.sigma[k], h_);
+    b11_[k] = s.phi[0][0];
+    b12_[k] = s.phi[0][1];
+    b21_[k] = s.phi[1][0];
+    b22_[k] = s.phi[1][1];
+    h0q_[k] = s.gamma0[0];
+    h0v_[k] = s.gamma0[1];
+    h1q_[k] = s.gamma1[0];
+    h1v_[k] = s.gamma1[1];
+  }
+  auto unpack = [](const std::vector<QuadraticTerm>& list, std::vector<int>* k, std::vector<int>* m,
+                   std::vector<int>* n, std::vector<double>* c) {
+    for (const QuadraticTerm& t : list) {
+      k->push_back(t.k);
+      m->push_back(t.m);
+      n->push_back(t.n);
+      c->push_back(t.c);
+    }
+  };
+  unpack(s2.gyroscopic, &dk_, &dm_, &dn_, &dc_);
+  unpack(s2.inertial, &ek_, &em_, &en_, &ec_);
+  // Runs of C: from each unused term, extend along (m + 1, n + 1) or (m + 1, n − 1).
+  std::map<std::tuple<int, int, int>, size_t> where;
+  for (size_t t = 0; t < s2.stiffness.size(); ++t)
+    where[{s2.stiffness[t].k, s2.stiffness[t].m, s2.stiffness[t].n}] = t;
+  std::vector<char> used(s2.stiffness.size(), 0);
+  for (size_t t = 0; t < s2.stiffness.size(); ++t) {
+    if (used[t]) continue;
+    const QuadraticTerm& first = s2.stiffness[t];
+    auto next = [&](int i, int stride) -> long {
+      const auto it = where.find({first.k, first.m + i, first.n + stride * i});
+      return it == where.end() || used[it->second] ? -1 : static_cast<long>(it->second);
+    };
+    const int stride = next(1, 1) >= 0 ? 1 : -1;
+    Run run{first.k, first.m, first.n, 0, stride, static_cast<long>(rc_.size())};
+    for (long u = static_cast<long>(t); u >= 0; u = next(run.length, stride)) {
+      used[static_cast<size_t>(u)] = 1;
+      rc_.push_back(s2.stiffness[static_cast<size_t>(u)].c);
+      ++run.length;
+    }
+    runs_.push_back(run);
+  }
+  axial_motion_.assign(static_cast<size_t>(s2.axial_bridge_shapes.rows()), 0.0);
+  for (Eigen::Index i = 0; i < s2.axial_bridge_shapes.rows(); ++i)
+    for (Eigen::Index n = 0; n < s2.axial_bridge_shapes.cols(); ++n)
+      axial_shapes_.push_back(s2.axial_bridge_shapes(i, n));
+  s_.assign(k2, 0.0);
+  s_next_.assign(k2, 0.0);
+  q_reversed_.assign(m, 0.0);
+  acc_.assign(m, 0.0);
   reset();
 }
 
 void ModalSynthesizer::reset() {
   q_ = basis_.initial;
-  v_.assign(q_.size(), 0.0);
+  v_ = basis_.initial_velocity;
+  v_.resize(q_.size(), 0.0);
   step_ = 0;
   y_ = 0;
   vh_ = excitation_.type == Excitation::Type::kStrike ? excitation_.hammer_velocity : 0;
@@ -293,6 +615,64 @@ void ModalSynthesizer::reset() {
   contact_ = ContactReport{};
   if (in_contact_) contact_.contacts = 1;
   force_ = external_force(0);
+  b_ = basis_.second.initial;
+  bv_.assign(b_.size(), 0.0);
+  if (!b_.empty()) second_order_source(s_.data());
+}
+
+void ModalSynthesizer::second_order_source(double* s) const {
+  const int k2 = static_cast<int>(b_.size());
+  std::fill(s, s + k2, 0.0);
+  const double* q = q_.data();
+  const double* v = v_.data();
+  // Σ_i c_i x_{m+i} y_i per run: y_i = q_{n+i}, or q_{n−i} read ascending
+  // from the reversed copy (q_rev[M−1−j] = q_j).
+  const int M = static_cast<int>(q_.size());
+  double* rev = q_reversed_.data();
+  for (int j = 0; j < M; ++j) rev[M - 1 - j] = q[j];
+  for (const Run& r : runs_) {
+    const double* c = rc_.data() + r.offset;
+    const double* x = q + r.m;
+    const double* y = r.stride > 0 ? q + r.n : rev + (M - 1 - r.n);
+    const int L = r.length;
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;  // four independent chains
+    int i = 0;
+    for (; i + 3 < L; i += 4) {
+      s0 += c[i] * x[i] * y[i];
+      s1 += c[i + 1] * x[i + 1] * y[i + 1];
+      s2 += c[i + 2] * x[i + 2] * y[i + 2];
+      s3 += c[i + 3] * x[i + 3] * y[i + 3];
+    }
+    for (; i < L; ++i) s0 += c[i] * x[i] * y[i];
+    s[r.k] -= (s0 + s1) + (s2 + s3);
+  }
+  for (size_t t = 0; t < dc_.size(); ++t) s[dk_[t]] -= dc_[t] * v[dm_[t]] * v[dn_[t]];
+  if (!ec_.empty()) {
+    // ä_n = e_n F − ω_n² a_n − 2σ_n ȧ_n at the current state (acc_ is scratch).
+    double* acc = acc_.data();
+    for (size_t n = 0; n < q_.size(); ++n)
+      acc[n] = basis_.excitation[n] * force_ - basis_.omega[n] * basis_.omega[n] * q[n] -
+               2 * basis_.sigma[n] * v[n];
+    for (size_t t = 0; t < ec_.size(); ++t) s[ek_[t]] -= ec_[t] * q[em_[t]] * acc[en_[t]];
+  }
+}
+
+void ModalSynthesizer::step() {
+  step_first_order();
+  if (!b_.empty()) step_second_order();
+}
+
+void ModalSynthesizer::step_second_order() {
+  second_order_source(s_next_.data());
+  const int k2 = static_cast<int>(b_.size());
+  double* b = b_.data();
+  double* v = bv_.data();
+  for (int k = 0; k < k2; ++k) {
+    const double x = b[k], y = v[k];
+    b[k] = b11_[k] * x + b12_[k] * y + h0q_[k] * s_[k] + h1q_[k] * s_next_[k];
+    v[k] = b21_[k] * x + b22_[k] * y + h0v_[k] * s_[k] + h1v_[k] * s_next_[k];
+  }
+  std::swap(s_, s_next_);
 }
 
 double ModalSynthesizer::external_force(double t) const {
@@ -345,11 +725,46 @@ double ModalSynthesizer::output(int p) const {
     case AudioOptions::Quantity::kBridgeForce:
       for (int i = 0; i < m; ++i) s += basis_.bridge[i] * q_[i];
       break;
+    case AudioOptions::Quantity::kAxialBridgeForce:
+      for (int i = 0; i < static_cast<int>(basis_.axial_bridge.size()); ++i)
+        s += basis_.axial_bridge[i] * q_[i];
+      if (!axial_motion_.empty()) {
+        // yᵀ W y, y = S a (S row-major in axial_shapes_).
+        const int r = static_cast<int>(axial_motion_.size());
+        double* y = axial_motion_.data();
+        for (int i = 0; i < r; ++i) {
+          const double* row = axial_shapes_.data() + static_cast<size_t>(i) * m;
+          double acc = 0;
+          for (int n = 0; n < m; ++n) acc += row[n] * q_[n];
+          y[i] = acc;
+        }
+        const auto& W = basis_.second.axial_bridge_hessian;
+        for (int i = 0; i < r; ++i)
+          for (int j = 0; j < r; ++j) s += y[i] * W(i, j) * y[j];
+      }
+      break;
+  }
+  // Order 2: the reached modes' linear weights (the quadratic part is above).
+  const SecondOrderModes& s2 = basis_.second;
+  const int k2 = static_cast<int>(b_.size());
+  switch (audio_.quantity) {
+    case AudioOptions::Quantity::kDisplacement:
+      for (int k = 0; k < k2; ++k) s += s2.pickup[p][k] * b_[k];
+      break;
+    case AudioOptions::Quantity::kVelocity:
+      for (int k = 0; k < k2; ++k) s += s2.pickup[p][k] * bv_[k];
+      break;
+    case AudioOptions::Quantity::kBridgeForce:
+      for (int k = 0; k < k2; ++k) s += s2.bridge[k] * b_[k];
+      break;
+    case AudioOptions::Quantity::kAxialBridgeForce:
+      for (int k = 0; k < k2; ++k) s += s2.axial_bridge[k] * b_[k];
+      break;
   }
   return s;
 }
 
-void ModalSynthesizer::step() {
+void ModalSynthesizer::step_first_order() {
   const int m = basis_.size();
   const double F0 = force_;
   const double t1 = static_cast<double>(step_ + 1) * h_;
@@ -451,9 +866,7 @@ SynthesisResult ModalSynthesizer::run() {
   reset();
   SynthesisResult out;
   const long samples = audio_.samples();
-  const int channels = audio_.quantity == AudioOptions::Quantity::kBridgeForce
-                           ? 1
-                           : static_cast<int>(audio_.pickups.size());
+  const int channels = audio_.channels();
   out.channels.assign(static_cast<size_t>(channels), std::vector<double>(static_cast<size_t>(samples)));
   const auto start = std::chrono::steady_clock::now();
   for (long i = 0; i < samples; ++i) {

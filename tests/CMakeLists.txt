@@ -30,7 +30,8 @@ foreach(src ${LIEBEAM_TEST_SOURCES})
   endif()
 endforeach()
 
-foreach(name string_validation_test string_validation_long_test second_order_test)
+foreach(name string_validation_test string_validation_long_test second_order_test volterra_test
+             volterra_long_test)
   target_link_libraries(${name} PRIVATE liebeam_test_support)
 endforeach()
 

@@ -131,26 +131,32 @@ INSTANTIATE_TEST_SUITE_P(
     });
 
 // Modal synthesis: the per-sample loop (step + outputs) through the contact
-// of a strike and a raised-cosine pulse, no heap.
+// of a strike and a raised-cosine pulse, no heap; order 1 and order 2 (with
+// the axial force's quadratic output term).
 TEST(NoAllocationSynthesis, StepAndOutputsDoNotTouchTheHeap) {
+  const std::pair<const char*, const char*> orders[] = {
+      {"synth.order=1", "audio.quantity=\"bridge-force\""},
+      {"synth.order=2", "audio.quantity=\"axial-bridge-force\""}};
   for (const char* excitation :
        {"{type=\"strike\", position=0.12}",
         "{type=\"pluck\", pluck=\"pulse\", position=0.3, pulse_duration=1e-3}"}) {
-    const SimulationConfig cfg = parse_config(
-        example_config("piano-c4"), "<piano-c4>",
-        {std::string("excitation=") + excitation, "audio.oversampling=2", "audio.quantity=\"bridge-force\""},
-        ConfigUse::kSynth);
-    ModalSynthesizer synth(modal_basis(cfg), *cfg.excitation, *cfg.audio);
-    synth.step();  // warm-up
-    const long before = g_allocations.load();
-    double sink = 0;
-    for (int k = 0; k < 400; ++k) {  // 4.5 ms: the whole contact / pulse
-      synth.step();
-      sink += synth.output(0) + synth.force();
+    for (const auto& [order, quantity] : orders) {
+      const SimulationConfig cfg = parse_config(
+          example_config("piano-c4"), "<piano-c4>",
+          {std::string("excitation=") + excitation, "audio.oversampling=2", order, quantity},
+          ConfigUse::kSynth);
+      ModalSynthesizer synth(modal_basis(cfg), *cfg.excitation, *cfg.audio);
+      synth.step();  // warm-up
+      const long before = g_allocations.load();
+      double sink = 0;
+      for (int k = 0; k < 400; ++k) {  // 4.5 ms: the whole contact / pulse
+        synth.step();
+        sink += synth.output(0) + synth.force();
+      }
+      EXPECT_EQ(g_allocations.load() - before, 0) << excitation << " " << order;
+      EXPECT_TRUE(std::isfinite(sink));
+      EXPECT_NE(sink, 0);
     }
-    EXPECT_EQ(g_allocations.load() - before, 0) << excitation;
-    EXPECT_TRUE(std::isfinite(sink));
-    EXPECT_NE(sink, 0);
   }
 }
 

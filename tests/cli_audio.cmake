@@ -28,6 +28,12 @@ for key in sample_rate oversampling samples channels quantity pickups peak scale
 done
 grep -Eq '\"samples\": 882' \"\$D/out/summary.json\" || fail \"summary.json: samples\"
 grep -Eq '\"max_force\": [1-9]' \"\$D/out/summary.json\" || fail \"summary.json: hammer max_force\"
+# The axial bridge force: one channel whatever the pickups, not silent.
+run 0 \"\$L\" simulate --quiet --set audio.duration=0.005 --set audio.quantity=axial-bridge-force --set 'audio.pickups=[0.3, 0.7]' --out \"\$D/axial\"
+info=\$('${_wav_check}' \"\$D/axial/sound.wav\") || fail \"axial sound.wav unreadable\"
+set -- \$info
+[ \"\$2\" = 1 ] || fail \"axial: channels \$2\"
+awk -v p=\"\$4\" 'BEGIN { exit !(p > 0.5 && p <= 1) }' || fail \"axial: peak \$4\"
 ")
 
   file(WRITE ${_cli_dir}/cli_check_key.cmake [=[

@@ -9,7 +9,7 @@ if(TARGET liebeam_cli AND COMMAND liebeam_cli_test)
 # peak × scale = 10^(-1/20) when normalised, and the contact report of a strike.
 file(READ "${FILE}" json)
 foreach(key sample_rate oversampling duration samples channels quantity unit pickups file format
-            peak scale normalize excitation losses modes internal_steps setup_seconds
+            peak scale normalize excitation losses modes order internal_steps setup_seconds
             wall_seconds real_time_factor contact)
   string(JSON value ERROR_VARIABLE err GET "${json}" ${key})
   if(err)
@@ -20,7 +20,7 @@ string(JSON samples GET "${json}" samples)
 string(JSON channels GET "${json}" channels)
 string(JSON npick LENGTH "${json}" pickups)
 string(JSON quantity GET "${json}" quantity)
-if(quantity STREQUAL "bridge-force")  # one channel whatever the pickups
+if(quantity STREQUAL "bridge-force" OR quantity STREQUAL "axial-bridge-force")  # one channel whatever the pickups
   set(npick 1)
 endif()
 if(NOT samples EQUAL SAMPLES OR NOT channels EQUAL CHANNELS OR NOT npick EQUAL CHANNELS)
@@ -104,6 +104,17 @@ run 0 "$L" synth "$D/c4.toml" --out "$D/bridge" --set audio.duration=0.05 --set 
   --set 'audio.pickups=[0.3, 0.7]' --set audio.quantity=bridge-force --set audio.modes=10
 "$CMAKE" -DFILE="$D/bridge/synth.json" -DSAMPLES=2205 -DCHANNELS=1 -DSTRIKE=ON -P "$CS" || fail "synth.json check (bridge)"
 grep -q 'note:' "$D/stderr" && fail "unexpected note: $(cat "$D/stderr")"
+# Order 2: the axial bridge force (zero at order 1), the coupling terms reported.
+run 0 "$L" synth "$D/c4.toml" --quiet --out "$D/order2" --set audio.duration=0.05 \
+  --set synth.order=2 --set audio.quantity=axial-bridge-force --set audio.oversampling=2
+"$CMAKE" -DFILE="$D/order2/synth.json" -DSAMPLES=2205 -DCHANNELS=1 -DSTRIKE=ON -P "$CS" || fail "synth.json check (order 2)"
+grep -q '"order": 2,' "$D/order2/synth.json" || fail "order 2 not reported"
+grep -Eq '"terms": [1-9][0-9]*' "$D/order2/synth.json" || fail "no coupling terms: $(grep second_order "$D/order2/synth.json")"
+run 0 "$L" synth "$D/c4.toml" --quiet --out "$D/order1" --set audio.duration=0.05 --set audio.quantity=axial-bridge-force
+grep -q '"peak": 0,' "$D/order1/synth.json" || fail "order 1 axial force not zero: $(grep peak "$D/order1/synth.json")"
+grep -q '"second_order": null' "$D/order1/synth.json" || fail "order 1 reports second-order terms"
+run 2 "$L" synth --set synth.order=3 --out "$D/bad"
+stderr_is_error "synth\.order"
 # A force file relative to the config's folder.
 printf 'time,force\n0,0\n0.001,1\n0.002,0\n' > "$D/hit.csv"
 run 0 "$L" synth "$D/c4.toml" --quiet --out "$D/file" --set audio.duration=0.05 \

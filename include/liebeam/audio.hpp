@@ -120,6 +120,10 @@ struct AudioOptions {
     kDisplacement,  ///< transverse displacement along `direction` [m] at each pickup
     kVelocity,      ///< its time derivative [m/s]
     kBridgeForce,   ///< transverse force the string exerts on the end pin (s = L) [N]
+    /// Longitudinal force the string exerts on the end pin, along E₁, minus
+    /// its value at the prestressed equilibrium (−T) [N]: where phantom
+    /// partials live. One channel.
+    kAxialBridgeForce,
   };
   enum class SampleFormat { kFloat, kPcm24 };
   int sample_rate = 44100;  ///< 44100, 48000 or 96000 [Hz]
@@ -136,6 +140,12 @@ struct AudioOptions {
   /// first, of those below sample_rate/2; 0 = all of them (≥ 0).
   int modes = 0;
 
+  /// Channels of the output: one for the bridge forces, else one per pickup.
+  int channels() const {
+    return quantity == Quantity::kBridgeForce || quantity == Quantity::kAxialBridgeForce
+               ? 1
+               : static_cast<int>(pickups.size());
+  }
   /// Output samples and internal steps: round(duration · sample_rate), × oversampling.
   long samples() const;
   double time_step() const { return 1.0 / (double(sample_rate) * oversampling); }
@@ -143,7 +153,7 @@ struct AudioOptions {
 };
 
 const char* to_string(Excitation::Type t);            ///< "pluck", "strike", "force-file"
-const char* to_string(AudioOptions::Quantity q);      ///< "displacement", "velocity", "bridge-force"
+const char* to_string(AudioOptions::Quantity q);      ///< "displacement", "velocity", "bridge-force", "axial-bridge-force"
 const char* to_string(AudioOptions::SampleFormat f);  ///< "float", "pcm24"
 const char* to_string(Losses::Model m);               ///< "none", "decay", "t60", "physical"
 

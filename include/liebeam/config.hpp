@@ -47,6 +47,8 @@ struct SimulationConfig {
   /// scheme energy-momentum unless integrator.scheme says otherwise.
   std::optional<Excitation> excitation;
   Losses losses;  ///< [losses]; model kNone when absent
+  /// [synth]: options of `liebeam synth` (checked, and ignored, by the others).
+  SynthOptions synth;
   std::optional<AudioOptions> audio;
 };
 

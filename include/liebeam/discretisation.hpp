@@ -79,6 +79,15 @@ class Discretisation {
     const Vector6T<T> d = eta - reference_strain_[e].template cast<T>();
     return T(0.5 * element_length(e)) * d.dot(stiffness().template cast<T>().cwiseProduct(d));
   }
+  /// R_a n_e: the force part n of element e's stress λ_e = ℂ(η_e − η0_e) at
+  /// poses (g_a, g_b), in the spatial frame. −R_{N−1} n_{N−1} is the force
+  /// the string exerts on its end pin (the bridge forces of audio.hpp).
+  template <typename Map, typename T>
+  Vector3T<T> stress_force(int e, const Se3T<T>& ga, const Se3T<T>& gb) const {
+    const Vector6T<T> d = element_strain<Map, T>(e, ga, gb) - reference_strain_[e].template cast<T>();
+    const Vector6T<T> lambda = stiffness().template cast<T>().cwiseProduct(d);
+    return ga.R * Vector3T<T>(lambda.template tail<3>());
+  }
   /// m_a ½ ξᵀ 𝕁 ξ, m_a the node's lumped length.
   template <typename T>
   T node_kinetic_energy(int a, const Vector6T<T>& xi) const {

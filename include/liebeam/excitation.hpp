@@ -154,7 +154,10 @@ class StringDriver final : public Observer {
 ///   half a step late);
 /// - bridge force: the force the string exerts on the end pin at s = L,
 ///   −direction·R_{N−1} n_{N−1}, n the force part of the stress λ of the last
-///   element (Discretisation::stress, body frame of node N−1); one channel.
+///   element (Discretisation::stress_force, body frame of node N−1); one channel;
+/// - axial bridge force: −E₁·R_{N−1} n_{N−1} minus its value at the
+///   prestressed equilibrium (R = I, r = `equilibrium`), i.e. minus −T:
+///   the change of the longitudinal force on the end pin; one channel.
 class AudioRecorder final : public Observer {
  public:
   AudioRecorder(const NonlinearString& string, const AudioOptions& audio);

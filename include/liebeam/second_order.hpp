@@ -57,6 +57,14 @@
 
 namespace liebeam {
 
+/// g(q) of eq. 20 for one node: (R⁰ exp(ψ^), r⁰ + R⁰ u), q = (ψ, u).
+template <typename T>
+Se3T<T> displaced_pose(const Se3& g0, const Vector6T<T>& q) {
+  const Matrix3T<T> R0 = g0.R.cast<T>();
+  return Se3T<T>(Matrix3T<T>(R0 * so3_exp<T>(Vector3T<T>(angular(q)))),
+                 Vector3T<T>(g0.r.cast<T>() + R0 * linear(q)));
+}
+
 class SecondOrderModel {
  public:
   /// The model of `model` about poses g (an unloaded equilibrium). Throws
@@ -71,6 +79,11 @@ class SecondOrderModel {
 
   /// N₂(u, v) of (1) (symmetric in u and v).
   Eigen::VectorXd potential_force(const Eigen::VectorXd& u, const Eigen::VectorXd& v) const;
+  /// N₂(u, v) on the dofs i with rows[i] != 0 only, the others 0: what a
+  /// projection onto modes supported on those dofs needs (modal coupling
+  /// coefficients, synthesis.hpp), at a fraction of the cost.
+  Eigen::VectorXd potential_force(const Eigen::VectorXd& u, const Eigen::VectorXd& v,
+                                  const std::vector<char>& rows) const;
   /// G₂(q, q̇, q̈) of (1).
   Eigen::VectorXd inertial_force(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot,
                                  const Eigen::VectorXd& qddot) const;
@@ -96,6 +109,8 @@ class SecondOrderModel {
   /// Node a's six coordinates out of q (held components 0).
   Vector6 node(const Eigen::VectorXd& q, int a) const;
   void check_size(const Eigen::VectorXd& x, const char* name) const;
+  Eigen::VectorXd potential_force_rows(const Eigen::VectorXd& u, const Eigen::VectorXd& v,
+                                       const std::vector<char>* rows) const;
 
   Linearisation linear_;
   std::vector<Se3> g0_;

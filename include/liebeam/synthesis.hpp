@@ -82,10 +82,64 @@
 /// stress: the mixed second derivative of the element energy in the pin's
 /// spatial translation r_N and the perturbations ε of its two nodes (nested
 /// automatic differentiation, as in modes.cpp). Its continuum limit is
-/// −T w′(L) (+ EI w‴(L)).
+/// −T w′(L) (+ EI w‴(L)). The axial bridge force is the expansion of the
+/// same quantity as `simulate` records, F_ax(q) = −E₁·R_{N−1} n_{N−1} − (−T)
+/// (excitation.hpp), in the coordinates of second_order.hpp:
+/// <pre>
+///   F_ax = Σ_n β_n q_n  [+ Σ_k β_k q⁽²⁾_k + Σ_{m≤n} P_mn q_m q_n at order 2]   (3a)
+/// </pre>
+/// β = ∇F_ax · φ, P = ½ φᵀ ∇²F_ax φ (×2 for m ≠ n), by nested Jets on the last
+/// element; the quadratic part is evaluated as ½ yᵀ∇²F_ax y with y the
+/// order-1 motion of that element's dofs (rank ≤ 12: O(M) per sample). For the straight string β_n = 0 for every transverse mode
+/// (reflection symmetry): at order 1 the axial force is zero; its first
+/// term is of order 2.
+///
+/// Order 2 (`SynthOptions::order = 2`; Volterra series, Hélie & Hasler 2004,
+/// realised as a cascade). The second-order model M q̈ + K q + N₂(q, q) +
+/// G₂(q, q̇, q̈) = f (second_order.hpp) with q = q⁽¹⁾ + q⁽²⁾, q⁽¹⁾ = Σ_n a_n φ_n
+/// the order-1 solution above (a_n = its q_n) and q⁽²⁾ = Σ_k b_k φ_k the
+/// response to the quadratic terms of q⁽¹⁾, in the modes k they reach:
+/// <pre>
+///   b̈_k + 2σ_k ḃ_k + ω_k² b_k = s_k(t),                                      (4)
+///   s_k = −Σ C_kmn a_m a_n − Σ D_kmn ȧ_m ȧ_n − Σ E_kmn a_m ä_n,
+///   C_kmn = φ_kᵀ N₂(φ_m, φ_n),   D_kmn = φ_kᵀ B(φ_m, φ_n),   E_kmn = φ_kᵀ G₂(φ_m, 0, φ_n),
+///   B the symmetric bilinear form of G₂(0, q̇, 0),   ä_n = e_n F − ω_n² a_n − 2σ_n ȧ_n
+/// </pre>
+/// (sums over order-1 modes; C, D symmetric in m, n and stored once per pair).
+/// s_k is sampled at the internal steps from the order-1 state and (4) is
+/// advanced by the exact update (2) with s in place of e_n F: exact for a
+/// source linear over the step, O(h²) for the true one. Which k: the axial
+/// and torsional modes. By the two reflection symmetries of the straight
+/// string a product of two transverse modes of one plane is even in both and
+/// reaches only axial modes; a product across the planes (a general
+/// excitation direction) reaches only torsional ones; no other mode is
+/// reached (tests/synthesis_test.cpp checks all of them). Selection: for the
+/// uniform string C_kmn ≠ 0 only for k = |m − n| and k = m + n (a transverse
+/// pair drives the axial modes of its sum and difference wavenumbers), so
+/// there are about M² terms for M order-1 modes. All reached modes are kept,
+/// also those above the output Nyquist frequency: their quasi-static response
+/// is what cancels the local stretching ½w′(L)² in (3a) (dropping them would
+/// create spurious phantom partials); terms with |coefficient| below 1e-9 of
+/// the largest (D and E scaled by ω_m ω_n, ω_n²) are zero by symmetry and
+/// dropped. Initial state: a release starts from the static solution of the
+/// order-2 problem, ω_k² b_k(0) = −Σ C_kmn a_m(0) a_n(0) (the full string's
+/// release is its static deflection); otherwise b = ḃ = 0. Losses: σ_k = b1
+/// (decay, t60; the b2 term acts on transverse motion only, as in
+/// `simulate`); 0 for none; `physical` losses are refused at order 2 (their
+/// laws are for transverse waves). The hammer (strike) sees the order-1
+/// displacement (e_k = 0 for the reached modes). Outputs add the order-2
+/// modes' weights: displacement and velocity (exactly linear in q, eq. 20)
+/// and the transverse bridge force (no quadratic part: it is odd in the
+/// transverse motion) have no further term; the axial force has P in (3a).
+/// What order 2 gives and misses: the axial motion and the longitudinal
+/// force driven by transverse pairs — phantom partials at f_m ± f_n and the
+/// tension's DC and 2f_n parts; not the pitch glide or any change of the
+/// transverse motion, which are of order 3.
 
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "liebeam/audio.hpp"
 #include "liebeam/beam_model.hpp"
@@ -93,6 +147,52 @@
 #include "liebeam/retraction.hpp"
 
 namespace liebeam {
+
+/// [synth]: how `liebeam synth` solves the string.
+struct SynthOptions {
+  /// Volterra order: 1 = the linear modal synthesis (1)–(3); 2 adds the
+  /// order-2 response (4) and the quadratic output terms (3a).
+  int order = 1;
+  void validate() const;  ///< throws std::invalid_argument unless order ∈ {1, 2}
+};
+
+/// One term c x_m y_n of a quadratic form in the order-1 modal state.
+struct QuadraticTerm {
+  int k = 0;  ///< order-2 mode it drives (−1 for an output term)
+  int m = 0, n = 0;  ///< order-1 modes
+  double c = 0;
+};
+
+/// The order-2 part of a basis: the modes q⁽²⁾ lives in and the terms of (4)
+/// and (3a) (file comment). Empty at order 1.
+struct SecondOrderModes {
+  std::vector<double> omega;      ///< ω_k [rad/s], ascending
+  std::vector<double> sigma;      ///< σ_k [1/s]
+  std::vector<int> n;             ///< Mode::n
+  std::vector<ModeKind> kind;     ///< axial or torsional
+  std::vector<int> mode;          ///< index in compute_modes()'s list
+  std::vector<std::vector<double>> pickup;  ///< as ModalBasis::pickup
+  std::vector<double> bridge;               ///< as ModalBasis::bridge
+  std::vector<double> axial_bridge;         ///< β_k of (3a)
+  std::vector<double> initial;              ///< b_k(0)
+  std::vector<QuadraticTerm> stiffness;     ///< s_k −= c a_m a_n (C; m ≤ n, c doubled for m < n)
+  std::vector<QuadraticTerm> gyroscopic;    ///< s_k −= c ȧ_m ȧ_n (D; likewise)
+  std::vector<QuadraticTerm> inertial;      ///< s_k −= c a_m ä_n (E; all ordered pairs)
+  /// The quadratic part of (3a) as a form of rank ≤ 12: Σ P_mn a_m a_n = yᵀ W y,
+  /// y = S a the order-1 motion of the last element's dofs, W = ½∇²F_ax,
+  /// both restricted to the r dofs where some order-1 mode is not zero.
+  Eigen::MatrixXd axial_bridge_hessian;  ///< W, r × r
+  Eigen::MatrixXd axial_bridge_shapes;   ///< S, r × (order-1 modes)
+  int candidates = 0;             ///< modes examined (axial and torsional)
+  int pairs = 0;                  ///< order-1 mode pairs m ≤ n
+  double setup_seconds = 0;       ///< SecondOrderModel + coefficients
+
+  int size() const { return static_cast<int>(omega.size()); }
+  /// Terms evaluated per internal step: C, D and E.
+  long source_terms() const {
+    return static_cast<long>(stiffness.size() + gyroscopic.size() + inertial.size());
+  }
+};
 
 /// The exact update (2) of one damped oscillator q̈ + 2σq̇ + ω²q = f(t) over a
 /// step h for f linear over the step: x(h) = phi x(0) + gamma0 f(0) + gamma1 f(h).
@@ -115,7 +215,13 @@ struct ModalBasis {
   /// pickup[p][n] = d_o·φ_n(x_p), the displacement weight of mode n at pickup p.
   std::vector<std::vector<double>> pickup;
   std::vector<double> bridge;       ///< b_n of (3) [N/(m √kg)… per unit q_n]
+  std::vector<double> axial_bridge; ///< β_n of (3a) (0 for a straight string)
+  std::vector<int> mode;            ///< index of each mode in compute_modes()'s list
   std::vector<double> initial;      ///< q_n(0) (pluck release; else 0)
+  /// q̇_n(0) (empty: 0; modal_basis leaves it empty — for initial states
+  /// given as modal velocities, e.g. a comparison with `simulate` started from
+  /// body twists).
+  std::vector<double> initial_velocity;
   /// The continuum ω of the same n and plane (StringClosedForms, eq. 21;
   /// empty for an explicit basis): the discretisation error of each partial
   /// is omega/continuum_omega − 1, ≈ (nπ/N)²/12 for the lumped string.
@@ -123,7 +229,9 @@ struct ModalBasis {
   double length = 0;                ///< L [m], physical
   int available = 0;                ///< modes of the plane(s) below the output Nyquist frequency
   int plane_modes = 0;              ///< all modes of the plane(s) (the release's static sum)
-  double setup_seconds = 0;         ///< compute_modes + projections
+  double setup_seconds = 0;         ///< compute_modes + projections (+ second.setup_seconds)
+  int order = 1;                    ///< SynthOptions::order
+  SecondOrderModes second;          ///< order 2 only
 
   int size() const { return static_cast<int>(omega.size()); }
   /// max |ω/ω_continuum − 1| over the modes used (0 without continuum_omega).
@@ -136,10 +244,12 @@ struct ModalBasis {
 /// eq. 19 (string.poses), then selection, losses and projections as in the
 /// file comment. Throws std::invalid_argument for an invalid model,
 /// excitation, losses or audio options (naming the field), or no mode below
-/// Nyquist; std::runtime_error if the equilibrium is unstable.
+/// Nyquist; std::runtime_error if the equilibrium is unstable. At order 2
+/// also the order-2 modes and terms (file comment).
 ModalBasis modal_basis(const BeamModel& model, const StringSetup& string,
                        const Excitation& excitation, const Losses& losses,
-                       const AudioOptions& audio, RetractionKind map = RetractionKind::kCayley);
+                       const AudioOptions& audio, RetractionKind map = RetractionKind::kCayley,
+                       const SynthOptions& synth = {});
 
 
 /// What happened at the hammer (strike only).
@@ -191,7 +301,10 @@ class ModalSynthesizer {
   double hammer_position() const { return y_; }      ///< y_H along d [m] (0 at t = 0)
   double hammer_velocity() const { return vh_; }     ///< [m/s]
   double compression() const;                        ///< δ = y_H − d·u(x0) (strike)
-  /// Σ ½(q̇² + ω²q²): the string's energy in the modes used (lossless: exact).
+  /// Order 2: the order-2 modal state b, ḃ (empty at order 1).
+  const std::vector<double>& q2() const { return b_; }
+  const std::vector<double>& q2dot() const { return bv_; }
+  /// Σ ½(q̇² + ω²q²): the string's energy in the order-1 modes used (lossless: exact).
   double string_energy() const;
   /// ½ M_H v² + K δ₊^{p+1}/(p+1) (strike; 0 otherwise).
   double hammer_energy() const;
@@ -201,6 +314,9 @@ class ModalSynthesizer {
 
  private:
   double external_force(double t) const;  // pluck pulse / force file
+  void step_first_order();
+  void step_second_order();
+  void second_order_source(double* s) const;  // s_k of (4) at the current order-1 state
   ModalBasis basis_;
   Excitation excitation_;
   AudioOptions audio_;
@@ -210,6 +326,25 @@ class ModalSynthesizer {
   std::vector<double> a11_, a12_, a21_, a22_, g0q_, g0v_, g1q_, g1v_;
   double compliance_ = 0;  // Σ e_n² (Γ₁)₀
   std::vector<double> q_, v_;
+  // Order 2: per-mode updates, the terms (structure of arrays), the state and
+  // the source at the start of the step.
+  std::vector<double> b11_, b12_, b21_, b22_, h0q_, h0v_, h1q_, h1v_;
+  // C in runs of consecutive terms (k, m + i, n ± i), i < length: the
+  // selection k = n − m, k = m + n of the uniform string makes a few long
+  // runs per k, evaluated as contiguous dot products.
+  struct Run {
+    int k, m, n, length, stride;
+    long offset;  // into rc_
+  };
+  std::vector<Run> runs_;
+  std::vector<double> rc_;
+  std::vector<int> dk_, dm_, dn_, ek_, em_, en_;
+  std::vector<double> dc_, ec_;
+  mutable std::vector<double> q_reversed_;    // scratch: q in reverse order (the runs n − i)
+  std::vector<double> axial_shapes_;          // S of (3a), row-major
+  mutable std::vector<double> axial_motion_;  // scratch: y = S a
+  std::vector<double> b_, bv_, s_, s_next_;
+  mutable std::vector<double> acc_;  // ä of the order-1 modes (scratch of second_order_source)
   long step_ = 0;
   double force_ = 0, y_ = 0, vh_ = 0;
   bool in_contact_ = false;
