@@ -9,7 +9,8 @@ binary (default: one 6x6 LU solve), then the steel-wire time-to-solution table
 (wall time, ratio to the explicit scheme, accuracy), then the modal-synthesis
 real-time factors (bench/synth_bench: seconds of sound per CPU second, CPU time
 per mode-step and its ratio to the same count of 2x2 rotations), then the
-real-time factor of the nonlinear piano string (string_audio_bench).
+real-time factor of the nonlinear piano string (string_audio_bench), then the
+order-2 (Volterra) synthesis against order 1 and the full string (synth_bench).
 
     python3 bench/report.py build/bench/results/*.json
     python3 bench/report.py --format markdown --commit abc123 FILE.json
@@ -32,6 +33,9 @@ WIRE_RE = re.compile(r"^BM_SteelWire/(?P<scheme>[A-Za-z0-9_]+)")
 SYNTH_RE = re.compile(
     r"^BM_(?P<kind>ModalSynth|Baseline_Rotation2x2)/modes:(?P<modes>\d+)/os:(?P<os>\d+)$")
 AUDIO_RE = re.compile(r"^BM_StringAudio/(?P<scheme>[A-Za-z0-9_]+)/N:(?P<n>\d+)")
+VOLTERRA_RE = re.compile(
+    r"^BM_VolterraPianoC4/order:(?P<order>\d)/modes:(?P<modes>\d+)/os:(?P<os>\d+)/N:(?P<n>\d+)$")
+VSTRING_RE = re.compile(r"^BM_VolterraValidationString/model:(?P<model>\d)$")
 FAMILY_TITLE = {
     "Explicit": "explicit scheme",
     "Implicit": "implicit variational scheme",
@@ -129,7 +133,18 @@ def main() -> int:
     synth: dict[tuple[int, int], dict[str, dict]] = defaultdict(dict)
     audio: dict[str, dict[int, dict]] = defaultdict(dict)
     errors: list[str] = []
+    volterra: dict[tuple[int, int, int], dict[int, dict]] = defaultdict(dict)
+    vstring: dict[int, dict] = {}
     for name, r in recs.items():
+        v = VOLTERRA_RE.match(name) or VSTRING_RE.match(name)
+        if v:
+            if "error" in r:
+                errors.append(f"{name}: {r['error']}")
+            elif "order" in v.groupdict():
+                volterra[(int(v["n"]), int(v["modes"]), int(v["os"]))][int(v["order"])] = r
+            else:
+                vstring[int(v["model"])] = r
+            continue
         a = AUDIO_RE.match(name)
         if a:
             if "error" in r:
@@ -160,7 +175,7 @@ def main() -> int:
             errors.append(f"{name}: {r['error']}")
             continue
         tables[m["family"]][int(m["n"])][m["map"]] = r
-    if not tables and not wire and not synth and not audio:
+    if not tables and not wire and not synth and not audio and not volterra and not vstring:
         print("report.py: no BM_*Step, BM_SteelWire, BM_ModalSynth or BM_StringAudio results "
               "in the input",
               file=sys.stderr)
@@ -201,9 +216,66 @@ def main() -> int:
     if audio:
         print()
         print_audio_table(audio, base_ns, ratio_name, md)
+    if volterra:
+        print()
+        print_volterra_table(volterra, md)
+    if vstring:
+        print()
+        print_vstring_table(vstring, md)
     for e in errors:
         print("ERROR " + e, file=sys.stderr)
     return 1 if errors else 0
+
+
+def print_rows(hdr: list[str], rows: list[list[str]], md: bool) -> None:
+    if md:
+        print("| " + " | ".join(hdr) + " |")
+        print("|---|" + "|".join("---:" for _ in hdr[1:]) + "|")
+        for cells in rows:
+            print("| " + " | ".join(cells) + " |")
+    else:
+        w = [max(len(h), *(len(c[i]) for c in rows)) for i, h in enumerate(hdr)]
+        print(" ".join(h.rjust(w[i]) for i, h in enumerate(hdr)))
+        for cells in rows:
+            print(" ".join(c.rjust(w[i]) for i, c in enumerate(cells)))
+
+
+def print_volterra_table(volterra: dict[tuple[int, int, int], dict[int, dict]], md: bool) -> None:
+    title = ("order-2 (Volterra) synthesis, piano-c4 (strike, 44.1 kHz): real-time factor "
+             "against the modes kept")
+    print(f"**{title}**\n" if md else title)
+    hdr = ["elements", "modes", "oversampling", "order-2 modes", "terms", "order 1 x real time",
+           "order 2 x real time", "order 2 / order 1 (CPU)"]
+    rows = []
+    for (n, modes, os_) in sorted(volterra, key=lambda k: (-k[0], k[2], k[1] == 0, k[1])):
+        row = volterra[(n, modes, os_)]
+        r1, r2 = row.get(1), row.get(2)
+        if not r1 or not r2:
+            continue
+        rows.append([str(n), f"{int(r1.get('modes', modes))}", str(os_), f"{int(r2.get('modes2', 0))}",
+                     f"{int(r2.get('terms', 0))}", f"{r1['rtf']:.1f}", f"{r2['rtf']:.1f}",
+                     f"{r1['rtf'] / r2['rtf']:.1f}"])
+    print_rows(hdr, rows, md)
+    note = ("order 1 records the velocity at 0.8 L, order 2 the axial bridge force; terms = "
+            "quadratic source terms per internal step; x real time = seconds of sound per CPU "
+            "second (same run)")
+    print(("\n" + note) if md else note)
+
+
+def print_vstring_table(vstring: dict[int, dict], md: bool) -> None:
+    title = ("the validation string of tests/volterra_long_test.cpp (20 elements, 20 periods "
+             "at 352.8 kHz): real-time factor of each model")
+    print(f"**{title}**\n" if md else title)
+    names = {1: "order-1 synthesis", 2: "order-2 synthesis", 0: "full string (energy-momentum)"}
+    full = vstring.get(0)
+    rows = []
+    for model in (1, 2, 0):
+        r = vstring.get(model)
+        if not r:
+            continue
+        rows.append([names[model], f"{r['rtf']:.3g}",
+                     f"{r['rtf'] / full['rtf']:.0f}" if full else "-"])
+    print_rows(["model", "x real time", "x the full string"], rows, md)
 
 
 def print_wire_table(wire: dict[str, dict], md: bool) -> None:
@@ -296,7 +368,7 @@ def print_synth_table(synth: dict[tuple[int, int], dict[str, dict]], md: bool) -
         b = row.get("Baseline_Rotation2x2")
         ns = r.get("ns_per_mode_step", float("nan"))
         bns = b.get("ns_per_mode_step") if b else None
-        label = "piano-c4 (37)" if key == (0, 0) else str(key[0])
+        label = f"piano-c4 ({int(r.get('modes', 0))})" if key == (0, 0) else str(key[0])
         os_ = "1" if key == (0, 0) else str(key[1])
         cells = [label, os_, f"{r.get('rtf', float('nan')):.1f}", f"{ns:.2f}",
                  f"{bns:.2f}" if bns else "-", f"{ns / bns:.2f}" if bns else "-"]

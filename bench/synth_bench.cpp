@@ -17,6 +17,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <vector>
 
@@ -158,19 +159,20 @@ void BM_ModalSynthPianoC4(benchmark::State& state) {
 }
 BENCHMARK(BM_ModalSynthPianoC4)->Unit(benchmark::kMillisecond);
 
-/// Order 1 against order 2 (Volterra, synthesis.hpp) on `liebeam synth`'s
-/// default: piano-c4 at 200 elements, strike, 0.25 s, the lowest `modes`
-/// transverse modes (0: all 54 below Nyquist). Order 1 records the velocity
-/// at 0.8 L, order 2 the axial bridge force (its own output). Counters: `rtf`,
-/// `modes` (order 1), `terms` (quadratic source terms per internal step),
-/// `modes2` (order-2 modes). The basis (eigen-solve and coefficients) is built
-/// outside the timed loop. Args: order, modes, oversampling.
+/// Order 1 against order 2 (Volterra, synthesis.hpp) on piano-c4 at
+/// `liebeam synth`'s default 200 elements (or the example's own 25), strike,
+/// 0.25 s, the lowest `modes` transverse modes (0: all below Nyquist: 54 at
+/// 200 elements). Order 1 records the velocity at 0.8 L, order 2 the axial
+/// bridge force (its own output). Counters: `rtf`, `modes` (order 1),
+/// `terms` (quadratic source terms per internal step), `modes2` (order-2
+/// modes). The basis (eigen-solve and coefficients) is built outside the
+/// timed loop. Args: order, modes, oversampling, elements.
 void BM_VolterraPianoC4(benchmark::State& state) {
   const int order = static_cast<int>(state.range(0)), modes = static_cast<int>(state.range(1)),
-            os = static_cast<int>(state.range(2));
+            os = static_cast<int>(state.range(2)), elements = static_cast<int>(state.range(3));
   liebeam::SimulationConfig cfg = liebeam::parse_config(
       liebeam::example_config("piano-c4"), "<piano-c4>",
-      {"string.elements=200", "audio.duration=0.25", "synth.order=" + std::to_string(order),
+      {"string.elements=" + std::to_string(elements), "audio.duration=0.25", "synth.order=" + std::to_string(order),
        "audio.modes=" + std::to_string(modes), "audio.oversampling=" + std::to_string(os),
        order == 2 ? "audio.quantity=\"axial-bridge-force\"" : "audio.quantity=\"velocity\""},
       liebeam::ConfigUse::kSynth);
@@ -187,11 +189,57 @@ void BM_VolterraPianoC4(benchmark::State& state) {
   state.counters["modes2"] = synth.basis().second.size();
 }
 BENCHMARK(BM_VolterraPianoC4)
-    ->ArgNames({"order", "modes", "os"})
-    ->ArgsProduct({{1, 2}, {10, 20, 30, 40, 0}, {1}})
-    ->Args({1, 0, 2})
-    ->Args({2, 0, 2})
+    ->ArgNames({"order", "modes", "os", "N"})
+    ->ArgsProduct({{1, 2}, {10, 20, 30, 40, 0}, {1}, {200}})
+    ->ArgsProduct({{1, 2}, {0}, {2}, {200}})
+    ->ArgsProduct({{1, 2}, {0}, {1}, {25}})
     ->Unit(benchmark::kMillisecond);
+
+/// The string of tests/volterra_long_test.cpp: the C4 string's wire at 4800 N
+/// (stretch 3 %, f1 = 712 Hz), 20 elements, 20 periods (28 ms) at
+/// Δt = 1/(44100·8) s, started with transverse mode velocities. Arg: 1 =
+/// order-1 synthesis, 2 = order 2, 0 = the full string (energy–momentum).
+/// With the errors of that test (docs/validation.md) this is the table of
+/// the README's "Sound": the cost of each model in one run.
+void BM_VolterraValidationString(benchmark::State& state) {
+  const int model = static_cast<int>(state.range(0));
+  const double mu = 6.3387e-3, rho = 7850, E = 2e11, A = mu / rho, alpha = 670 / (E * A);
+  char text[1024];
+  std::snprintf(text, sizeof text,
+                "[string]\nlength = 0.62\nelements = 20\ndiameter = %.17g\ndensity = %.17g\n"
+                "young = 2.0e11\npoisson = 0.3\nshear_coefficient = 0.8864\ntension = 4800.0\n"
+                "[excitation]\ntype = \"pluck\"\nposition = 0.25\namplitude = 1e-5\n"
+                "[audio]\nsample_rate = 44100\noversampling = 8\nduration = 0.0281\n"
+                "quantity = \"axial-bridge-force\"\nnormalize = false\n[synth]\norder = %d\n",
+                2 * std::sqrt(A / kPi), rho * (1 + alpha), model == 0 ? 1 : model);
+  const liebeam::SimulationConfig cfg =
+      liebeam::parse_config(text, "<volterra-string>", {}, liebeam::ConfigUse::kSynth);
+  const double duration = cfg.audio->duration;
+  if (model > 0) {
+    liebeam::ModalSynthesizer synth(liebeam::modal_basis(cfg), *cfg.excitation, *cfg.audio);
+    for (auto _ : state) {
+      liebeam::SynthesisResult r = synth.run();
+      benchmark::DoNotOptimize(r.channels[0].data());
+    }
+  } else {
+    liebeam::InitialConditions init = cfg.initial;
+    init.body_twists.assign(cfg.model.nodes(), liebeam::Vector6::Zero());
+    for (int a = 1; a < cfg.model.nodes() - 1; ++a)  // mode 1's velocity shape, 1e-5 m peak
+      init.body_twists[a][4] = 1e-5 * 2 * kPi * 712 * std::sin(kPi * a / cfg.model.elements());
+    liebeam::IntegratorOptions io;
+    io.scheme = liebeam::Scheme::kEnergyMomentum;
+    io.dt = cfg.audio->time_step();
+    const long steps = std::lround(duration / io.dt);
+    for (auto _ : state) {
+      auto integ = liebeam::make_integrator(cfg.model, init, io);
+      for (long j = 0; j < steps; ++j) integ->step();
+      benchmark::DoNotOptimize(integ->poses().data());
+    }
+  }
+  state.counters["rtf"] =
+      benchmark::Counter(duration * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_VolterraValidationString)->ArgName("model")->Arg(1)->Arg(2)->Arg(0)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -138,6 +138,29 @@ double along(const Mode& m, const std::pair<int, double>& at, const Vector3& d) 
   return d.dot(u);
 }
 
+/// s_k −= Σ_i c_i z_{x+i} z_{y+i} for each run (ModalSynthesizer's C terms),
+/// eight independent partial sums. On x86-64 also compiled for AVX2 and chosen
+/// at load time (GCC function multiversioning; no FMA, so that the sums are
+/// rounded alike on every machine).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void accumulate_runs(const int* k, const int* x, const int* y, const int* length, const long* offset,
+                     size_t runs, const double* coefficients, const double* z, double* s) {
+  for (size_t r = 0; r < runs; ++r) {
+    const double* c = coefficients + offset[r];
+    const double* a = z + x[r];
+    const double* b = z + y[r];
+    const int L = length[r];
+    double p[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    int i = 0;
+    for (; i + 7 < L; i += 8)
+      for (int j = 0; j < 8; ++j) p[j] += c[i + j] * a[i + j] * b[i + j];
+    for (; i < L; ++i) p[0] += c[i] * a[i] * b[i];
+    s[k[r]] -= ((p[0] + p[4]) + (p[1] + p[5])) + ((p[2] + p[6]) + (p[3] + p[7]));
+  }
+}
+
 /// Mode m's shape as a vector over the free dofs of `lin`.
 Eigen::VectorXd dof_vector(const Mode& m, const Linearisation& lin) {
   Eigen::VectorXd x(static_cast<Eigen::Index>(lin.dof_node.size()));
@@ -583,13 +606,17 @@ ModalSynthesizer::ModalSynthesizer(ModalBasis basis, Excitation excitation, Audi
       return it == where.end() || used[it->second] ? -1 : static_cast<long>(it->second);
     };
     const int stride = next(1, 1) >= 0 ? 1 : -1;
-    Run run{first.k, first.m, first.n, 0, stride, static_cast<long>(rc_.size())};
-    for (long u = static_cast<long>(t); u >= 0; u = next(run.length, stride)) {
+    run_offset_.push_back(static_cast<long>(rc_.size()));
+    int length = 0;
+    for (long u = static_cast<long>(t); u >= 0; u = next(length, stride)) {
       used[static_cast<size_t>(u)] = 1;
       rc_.push_back(s2.stiffness[static_cast<size_t>(u)].c);
-      ++run.length;
+      ++length;
     }
-    runs_.push_back(run);
+    run_k_.push_back(first.k);
+    run_x_.push_back(first.m);
+    run_y_.push_back(stride > 0 ? first.n : m + (m - 1 - first.n));  // z_{M+M−1−j} = q_j
+    run_length_.push_back(length);
   }
   axial_motion_.assign(static_cast<size_t>(s2.axial_bridge_shapes.rows()), 0.0);
   for (Eigen::Index i = 0; i < s2.axial_bridge_shapes.rows(); ++i)
@@ -597,7 +624,7 @@ ModalSynthesizer::ModalSynthesizer(ModalBasis basis, Excitation excitation, Audi
       axial_shapes_.push_back(s2.axial_bridge_shapes(i, n));
   s_.assign(k2, 0.0);
   s_next_.assign(k2, 0.0);
-  q_reversed_.assign(m, 0.0);
+  z_.assign(2 * static_cast<size_t>(m), 0.0);
   acc_.assign(m, 0.0);
   reset();
 }
@@ -625,27 +652,11 @@ void ModalSynthesizer::second_order_source(double* s) const {
   std::fill(s, s + k2, 0.0);
   const double* q = q_.data();
   const double* v = v_.data();
-  // Σ_i c_i x_{m+i} y_i per run: y_i = q_{n+i}, or q_{n−i} read ascending
-  // from the reversed copy (q_rev[M−1−j] = q_j).
   const int M = static_cast<int>(q_.size());
-  double* rev = q_reversed_.data();
-  for (int j = 0; j < M; ++j) rev[M - 1 - j] = q[j];
-  for (const Run& r : runs_) {
-    const double* c = rc_.data() + r.offset;
-    const double* x = q + r.m;
-    const double* y = r.stride > 0 ? q + r.n : rev + (M - 1 - r.n);
-    const int L = r.length;
-    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;  // four independent chains
-    int i = 0;
-    for (; i + 3 < L; i += 4) {
-      s0 += c[i] * x[i] * y[i];
-      s1 += c[i + 1] * x[i + 1] * y[i + 1];
-      s2 += c[i + 2] * x[i + 2] * y[i + 2];
-      s3 += c[i + 3] * x[i + 3] * y[i + 3];
-    }
-    for (; i < L; ++i) s0 += c[i] * x[i] * y[i];
-    s[r.k] -= (s0 + s1) + (s2 + s3);
-  }
+  double* z = z_.data();
+  for (int j = 0; j < M; ++j) z[j] = z[2 * M - 1 - j] = q[j];
+  accumulate_runs(run_k_.data(), run_x_.data(), run_y_.data(), run_length_.data(),
+                  run_offset_.data(), run_k_.size(), rc_.data(), z, s);
   for (size_t t = 0; t < dc_.size(); ++t) s[dk_[t]] -= dc_[t] * v[dm_[t]] * v[dn_[t]];
   if (!ec_.empty()) {
     // ä_n = e_n F − ω_n² a_n − 2σ_n ȧ_n at the current state (acc_ is scratch).

@@ -213,9 +213,14 @@ TEST(VolterraLong, PhantomPartialsOfTheAxialBridgeForceMatchTheFullString) {
   const long samples = static_cast<long>(20 / f1 / dt) + 1;
   const double A = 1e-5;
   const Runs r = run_both(s, {A, 0.5 * A}, dt, os, samples);
-  double peak1 = 0;
+  double peak1 = 0, peak = 0, diff = 0;
   for (double x : r.axial1) peak1 = std::max(peak1, std::abs(x));
   EXPECT_EQ(peak1, 0.0) << "order 1 has no axial force";
+  for (size_t j = 0; j < r.axial_full.size(); ++j) {
+    peak = std::max(peak, std::abs(r.axial_full[j]));
+    diff = std::max(diff, std::abs(r.axial_full[j] - r.axial2[j]));
+  }
+  std::printf("axial bridge force: peak %.4e N, largest sample difference %.3e of it\n", peak, diff / peak);
   // 16 samples per period of 2f2 (the axial modes above alias, as separate poles).
   const int k = std::max(1, static_cast<int>(1 / (32 * f2 * dt)));
   const auto fit_full = testing::matrix_pencil(testing::decimate(r.axial_full, k), k * dt, 60);

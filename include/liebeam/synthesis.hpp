@@ -331,16 +331,14 @@ class ModalSynthesizer {
   std::vector<double> b11_, b12_, b21_, b22_, h0q_, h0v_, h1q_, h1v_;
   // C in runs of consecutive terms (k, m + i, n ± i), i < length: the
   // selection k = n − m, k = m + n of the uniform string makes a few long
-  // runs per k, evaluated as contiguous dot products.
-  struct Run {
-    int k, m, n, length, stride;
-    long offset;  // into rc_
-  };
-  std::vector<Run> runs_;
+  // runs per k, evaluated as contiguous dot products Σ_i c_i z_{x+i} z_{y+i}
+  // over z = (q, q reversed) (a run n − i reads the reversed copy).
+  std::vector<int> run_k_, run_x_, run_y_, run_length_;
+  std::vector<long> run_offset_;  // into rc_
   std::vector<double> rc_;
   std::vector<int> dk_, dm_, dn_, ek_, em_, en_;
   std::vector<double> dc_, ec_;
-  mutable std::vector<double> q_reversed_;    // scratch: q in reverse order (the runs n − i)
+  mutable std::vector<double> z_;             // scratch: (q, q reversed)
   std::vector<double> axial_shapes_;          // S of (3a), row-major
   mutable std::vector<double> axial_motion_;  // scratch: y = S a
   std::vector<double> b_, bv_, s_, s_next_;

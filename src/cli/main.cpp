@@ -23,6 +23,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -485,6 +486,27 @@ int synth(const SimulateArgs& args) {
                   r.real_time_factor, basis.setup_seconds, peak, liebeam::to_string(audio.quantity),
                   (dir / audio.file).string().c_str());
     std::cerr << buf << std::endl;
+    if (basis.order == 2) {
+      const liebeam::SecondOrderModes& s2 = basis.second;
+      const long axial = std::count(s2.kind.begin(), s2.kind.end(), liebeam::ModeKind::kAxial);
+      std::fprintf(stderr,
+                   "liebeam: order 2: %d modes (%ld axial, %ld torsional) driven by %d pairs, %ld "
+                   "source terms per internal step (setup %.3g s)\n",
+                   s2.size(), axial, s2.size() - axial, s2.pairs, s2.source_terms(), s2.setup_seconds);
+      const double top = 2 * basis.omega.back() / (2 * std::numbers::pi);
+      const double internal_nyquist = 0.5 * audio.sample_rate * audio.oversampling;
+      if (top > internal_nyquist)
+        std::fprintf(stderr,
+                     "liebeam: note: the order-2 source holds sum tones up to %.6g Hz, above the "
+                     "internal Nyquist frequency %.6g Hz, where they alias; raise audio.oversampling "
+                     "to %d\n",
+                     top, internal_nyquist,
+                     static_cast<int>(std::ceil(top / (0.5 * audio.sample_rate))));
+    } else if (audio.quantity == liebeam::AudioOptions::Quantity::kAxialBridgeForce) {
+      std::fprintf(stderr,
+                   "liebeam: note: the axial bridge force is zero at order 1 (the straight "
+                   "string's transverse modes exert no first-order axial force); set synth.order = 2\n");
+    }
     if (basis.max_frequency_error() > 1e-2) {
       int within = 0;  // modes within 1 % of the continuum, lowest first
       while (within < m && std::abs(basis.omega[within] / basis.continuum_omega[within] - 1) <= 1e-2) ++within;
