@@ -86,17 +86,22 @@ void set_counters(benchmark::State& state, long mode_steps) {
   state.SetItemsProcessed(static_cast<int64_t>(static_cast<double>(mode_steps) * it));
 }
 
-/// Args: modes, oversampling.
-void BM_ModalSynth(benchmark::State& state) {
-  const int modes = static_cast<int>(state.range(0)), os = static_cast<int>(state.range(1));
-  liebeam::ModalSynthesizer synth(bass_string(modes), hammer(), audio(os));
+/// The timed loop: whole runs; returns the internal steps of one.
+long run_all(benchmark::State& state, liebeam::ModalSynthesizer& synth) {
   long steps = 0;
   for (auto _ : state) {
     liebeam::SynthesisResult r = synth.run();
     benchmark::DoNotOptimize(r.channels[0].data());
     steps = r.internal_steps;
   }
-  set_counters(state, steps * modes);
+  return steps;
+}
+
+/// Args: modes, oversampling.
+void BM_ModalSynth(benchmark::State& state) {
+  const int modes = static_cast<int>(state.range(0)), os = static_cast<int>(state.range(1));
+  liebeam::ModalSynthesizer synth(bass_string(modes), hammer(), audio(os));
+  set_counters(state, run_all(state, synth) * modes);
 }
 BENCHMARK(BM_ModalSynth)
     ->ArgNames({"modes", "os"})
@@ -148,13 +153,7 @@ void BM_ModalSynthPianoC4(benchmark::State& state) {
       liebeam::example_config("piano-c4"), "<piano-c4>", {"audio.duration=0.25"},
       liebeam::ConfigUse::kSynth);
   liebeam::ModalSynthesizer synth(liebeam::modal_basis(cfg), *cfg.excitation, *cfg.audio);
-  long steps = 0;
-  for (auto _ : state) {
-    liebeam::SynthesisResult r = synth.run();
-    benchmark::DoNotOptimize(r.channels[0].data());
-    steps = r.internal_steps;
-  }
-  set_counters(state, steps * synth.basis().size());
+  set_counters(state, run_all(state, synth) * synth.basis().size());
   state.counters["modes"] = synth.basis().size();
 }
 BENCHMARK(BM_ModalSynthPianoC4)->Unit(benchmark::kMillisecond);
@@ -177,13 +176,7 @@ void BM_VolterraPianoC4(benchmark::State& state) {
        order == 2 ? "audio.quantity=\"axial-bridge-force\"" : "audio.quantity=\"velocity\""},
       liebeam::ConfigUse::kSynth);
   liebeam::ModalSynthesizer synth(liebeam::modal_basis(cfg), *cfg.excitation, *cfg.audio);
-  long steps = 0;
-  for (auto _ : state) {
-    liebeam::SynthesisResult r = synth.run();
-    benchmark::DoNotOptimize(r.channels[0].data());
-    steps = r.internal_steps;
-  }
-  set_counters(state, steps * synth.basis().size());
+  set_counters(state, run_all(state, synth) * synth.basis().size());
   state.counters["modes"] = synth.basis().size();
   state.counters["terms"] = static_cast<double>(synth.basis().second.source_terms());
   state.counters["modes2"] = synth.basis().second.size();
@@ -217,10 +210,7 @@ void BM_VolterraValidationString(benchmark::State& state) {
   const double duration = cfg.audio->duration;
   if (model > 0) {
     liebeam::ModalSynthesizer synth(liebeam::modal_basis(cfg), *cfg.excitation, *cfg.audio);
-    for (auto _ : state) {
-      liebeam::SynthesisResult r = synth.run();
-      benchmark::DoNotOptimize(r.channels[0].data());
-    }
+    run_all(state, synth);
   } else {
     liebeam::InitialConditions init = cfg.initial;
     init.body_twists.assign(cfg.model.nodes(), liebeam::Vector6::Zero());

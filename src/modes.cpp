@@ -19,15 +19,7 @@ namespace {
 using Matrix12 = Eigen::Matrix<double, 12, 12>;
 
 /// Seeds of a Jet6x6 x = S(ζ, ξ): x.a.v = ∂/∂ζ (inner), x.v[k].a = ∂/∂ξ (outer).
-Vector6T<Jet6x6> seed(bool inner, bool outer) {
-  Vector6T<Jet6x6> s;
-  for (int i = 0; i < 6; ++i) {
-    s[i] = Jet6x6(0.0);
-    if (inner) s[i].a.v[i] = 1;
-    if (outer) s[i].v[i].a = 1;
-  }
-  return s;
-}
+Vector6T<Jet6x6> seed(bool inner, bool outer) { return seed_jet6x6(inner, outer); }
 
 /// Hessian of ℓ_e Φ(η_e) in (ε_e, ε_{e+1}) at ε = 0, for g_a → g_a τ(ε_a):
 /// three nested-Jet passes (blocks (a,a), (b,b), (a,b)).

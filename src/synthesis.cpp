@@ -92,19 +92,10 @@ void axial_force_expansion(const Discretisation& d, const Se3& ga, const Se3& gb
                            Eigen::Matrix<double, 12, 1>* gradient,
                            Eigen::Matrix<double, 12, 12>* hessian) {
   const int e = d.elements() - 1;
-  auto seed = [](bool inner, bool outer) {
-    Vector6T<Jet6x6> s;
-    for (int i = 0; i < 6; ++i) {
-      s[i] = Jet6x6(0.0);
-      if (inner) s[i].a.v[i] = 1;
-      if (outer) s[i].v[i].a = 1;
-    }
-    return s;
-  };
   // (x node, y node): (a, a), (a, b), (b, b).
   const int passes[3][2] = {{0, 0}, {0, 1}, {1, 1}};
   for (const auto& p : passes) {
-    const Vector6T<Jet6x6> qa = seed(p[0] == 0, p[1] == 0), qb = seed(p[0] == 1, p[1] == 1);
+    const Vector6T<Jet6x6> qa = seed_jet6x6(p[0] == 0, p[1] == 0), qb = seed_jet6x6(p[0] == 1, p[1] == 1);
     const Jet6x6 F = -d.stress_force<Map, Jet6x6>(e, displaced_pose(ga, qa), displaced_pose(gb, qb)).x();
     const int ox = 6 * p[0], oy = 6 * p[1];
     for (int i = 0; i < 6; ++i) {

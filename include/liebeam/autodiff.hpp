@@ -142,3 +142,20 @@ struct ScalarBinaryOpTraits<double, liebeam::NestedJet<I, N>, Op> {
   using ReturnType = liebeam::NestedJet<I, N>;
 };
 }  // namespace Eigen
+
+namespace liebeam {
+
+/// Six Jet6x6 variables at 0, seeded as the inner set ζ (x.a.v[i] = 1) when
+/// `inner` and as the outer set ξ (x.v[i].a = 1) when `outer`: both for the
+/// second derivatives within one node, one of them across two nodes.
+inline Eigen::Matrix<Jet6x6, 6, 1> seed_jet6x6(bool inner, bool outer) {
+  Eigen::Matrix<Jet6x6, 6, 1> s;
+  for (int i = 0; i < 6; ++i) {
+    s[i] = Jet6x6(0.0);
+    if (inner) s[i].a.v[i] = 1;
+    if (outer) s[i].v[i].a = 1;
+  }
+  return s;
+}
+
+}  // namespace liebeam
