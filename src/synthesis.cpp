@@ -131,8 +131,8 @@ double along(const Mode& m, const std::pair<int, double>& at, const Vector3& d) 
 
 /// s_k −= Σ_i c_i z_{x+i} z_{y+i} for each run (ModalSynthesizer's C terms),
 /// eight independent partial sums. On x86-64 also compiled for AVX2 and chosen
-/// at load time (GCC function multiversioning; no FMA, so that the sums are
-/// rounded alike on every machine).
+/// at load time (GCC function multiversioning); the clone forms the same
+/// products and sums in the same order (AVX2 without FMA: no contraction).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
 __attribute__((target_clones("avx2", "default")))
 #endif

@@ -90,9 +90,10 @@
 /// </pre>
 /// β = ∇F_ax · φ, P = ½ φᵀ ∇²F_ax φ (×2 for m ≠ n), by nested Jets on the last
 /// element; the quadratic part is evaluated as ½ yᵀ∇²F_ax y with y the
-/// order-1 motion of that element's dofs (rank ≤ 12: O(M) per sample). For the straight string β_n = 0 for every transverse mode
-/// (reflection symmetry): at order 1 the axial force is zero; its first
-/// term is of order 2.
+/// order-1 motion of that element's dofs (rank ≤ 12: O(M) per sample). For
+/// the straight string β_n = 0 for every transverse mode (reflection
+/// symmetry): at order 1 the axial force is zero; its first term is of
+/// order 2.
 ///
 /// Order 2 (`SynthOptions::order = 2`; Volterra series, Hélie & Hasler 2004,
 /// realised as a cascade). The second-order model M q̈ + K q + N₂(q, q) +
@@ -113,7 +114,7 @@
 /// string a product of two transverse modes of one plane is even in both and
 /// reaches only axial modes; a product across the planes (a general
 /// excitation direction) reaches only torsional ones; no other mode is
-/// reached (tests/synthesis_test.cpp checks all of them). Selection: for the
+/// reached (tests/volterra_test.cpp checks all of them). Selection: for the
 /// uniform string C_kmn ≠ 0 only for k = |m − n| and k = m + n (a transverse
 /// pair drives the axial modes of its sum and difference wavenumbers), so
 /// there are about M² terms for M order-1 modes. All reached modes are kept,
@@ -158,7 +159,7 @@ struct SynthOptions {
 
 /// One term c x_m y_n of a quadratic form in the order-1 modal state.
 struct QuadraticTerm {
-  int k = 0;  ///< order-2 mode it drives (−1 for an output term)
+  int k = 0;  ///< the order-2 mode it drives
   int m = 0, n = 0;  ///< order-1 modes
   double c = 0;
 };
