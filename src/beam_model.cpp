@@ -65,9 +65,11 @@ Section Section::explicit_values(double area, double I2, double I3,
 
 Material Material::from_poisson(double density, double young, double poisson,
                                 double shear_coefficient) {
-  if (!(poisson > -1 && poisson < 0.5)) {
+  // ν = 0.5 (incompressible, G = E/3) is admissible: the beam uses E and G
+  // only, never the bulk modulus E/(3(1 − 2ν)).
+  if (!(poisson > -1 && poisson <= 0.5)) {
     std::ostringstream os;
-    os << "poisson = " << poisson << " violates -1 < poisson < 0.5";
+    os << "poisson = " << poisson << " violates -1 < poisson ≤ 0.5";
     fail(os.str());
   }
   return Material{density, young, young / (2 * (1 + poisson)), shear_coefficient};

@@ -951,7 +951,7 @@ InitialConditions read_initial(const View& initial, const ReferenceShape& shape)
     for (const Se3& g : shape.poses) ic.poses.emplace_back(g.R, r0 + (1 + *alpha) * (g.r - r0));
   }
   if (initial.has("twists")) {
-    initial.forbid({"velocity", "angular_velocity", "mode_velocity"},
+    initial.forbid({"velocity", "angular_velocity", "about", "mode_velocity"},
                    "cannot be combined with initial.twists (per-node body twists)");
     const toml::node* n = initial.find("twists");
     const auto* a = n->as_array();
@@ -972,21 +972,31 @@ InitialConditions read_initial(const View& initial, const ReferenceShape& shape)
   ic.velocity = initial.vector_key("velocity");
   ic.angular_velocity = initial.vector_key("angular_velocity");
   const View mode = initial.table("mode_velocity");
-  if (mode.present()) {
-    // v(s) = amplitude sin(mode π s/L) direction at arc length s of the
-    // reference, added to the uniform velocity; stored as body twists.
-    const long n = mode.integer_key("mode");
-    const double amplitude = mode.number_key("amplitude");
-    const Vector3 direction = mode.direction_key("direction");
+  const bool rigid = initial.has("about");
+  if (mode.present() || rigid) {
+    // about = c: the whole beam turns about c, ṙ_a = v + ω × (r_a − c);
+    // mode_velocity adds v(s) = amplitude sin(mode π s/L) direction at arc
+    // length s of the reference. Stored as body twists.
     const std::vector<Se3>& poses = ic.poses.empty() ? shape.poses : ic.poses;
-    const double L = shape.length();
-    double s = 0;
+    std::vector<Vector3> v(nodes, ic.velocity);
+    if (rigid) {
+      const Vector3 c = initial.vector_key("about");
+      for (int a = 0; a < nodes; ++a) v[a] += ic.angular_velocity.cross(poses[a].r - c);
+    }
+    if (mode.present()) {
+      const long n = mode.integer_key("mode");
+      const double amplitude = mode.number_key("amplitude");
+      const Vector3 direction = mode.direction_key("direction");
+      const double L = shape.length();
+      double s = 0;
+      for (int a = 0; a < nodes; ++a) {
+        if (a > 0) s += shape.element_lengths[a - 1];
+        v[a] += amplitude * std::sin(n * std::numbers::pi * s / L) * direction;
+      }
+    }
     for (int a = 0; a < nodes; ++a) {
-      if (a > 0) s += shape.element_lengths[a - 1];
-      const Vector3 v =
-          ic.velocity + amplitude * std::sin(n * std::numbers::pi * s / L) * direction;
       const Matrix3& R = poses[a].R;
-      ic.body_twists.push_back(twist<double>(R.transpose() * ic.angular_velocity, R.transpose() * v));
+      ic.body_twists.push_back(twist<double>(R.transpose() * ic.angular_velocity, R.transpose() * v[a]));
     }
   }
   return ic;
@@ -1281,6 +1291,9 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
   }
   cfg.output = read_output(top.table("output"));
   cfg.statics = read_static(top.table("static"));
+  // The static map follows [integrator] map when [static] does not set one
+  // (one model, one strain, unless the user says otherwise).
+  if (!top.table("static").has("map") && integrator.has("map")) cfg.statics.map = cfg.integrator.map;
   cfg.synth = read_synth(top.table("synth"));
 
   library_check(ctx->source, [&] { cfg.model.validate(); });

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 namespace liebeam {
 
@@ -62,6 +63,7 @@ RunResult run(Integrator& integrator, const RunOptions& options,
   result.planned_steps = std::max(1L, std::lround(options.duration / dt));
   for (Observer* o : observers) o->begin(integrator, result.planned_steps);
   const auto start = Clock::now();
+  const std::clock_t cpu_start = std::clock();
   auto next_report = start + std::chrono::duration<double>(options.progress_interval);
   for (long k = 0; k < result.planned_steps; ++k) {
     try {
@@ -91,6 +93,7 @@ RunResult run(Integrator& integrator, const RunOptions& options,
     }
   }
   result.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  result.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   for (Observer* o : observers) o->end(integrator, result);
   return result;
 }

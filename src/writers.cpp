@@ -158,6 +158,8 @@ void summary_members(JsonWriter& w, const Integrator& integrator, const EnergyMo
   w.member("steps", result.steps);
   w.member("planned_steps", result.planned_steps);
   w.member("wall_seconds", result.wall_seconds);
+  w.member("cpu_seconds", result.cpu_seconds);
+  w.member("threads", o.threads);
   w.key("energy").begin_object();
   w.member("initial", monitor.initial_energy());
   w.member("final", monitor.final_energy());

@@ -42,7 +42,11 @@ TEST(Material, ShearModulusFromPoisson) {
   const Material m = Material::from_poisson(7850, 2e11, 0.3, 0.8864);
   EXPECT_NEAR(m.shear, 2e11 / 2.6, 1e-3);
   EXPECT_EQ(m.shear_coefficient, 0.8864);
-  EXPECT_THROW(Material::from_poisson(7850, 2e11, 0.5), std::invalid_argument);
+  // ν = 0.5 (incompressible: PyElastica's default) gives G = E/3; above it, or
+  // at −1, no material.
+  EXPECT_NEAR(Material::from_poisson(7850, 3e6, 0.5).shear, 1e6, 1e-9);
+  EXPECT_THROW(Material::from_poisson(7850, 2e11, std::nextafter(0.5, 1.0)), std::invalid_argument);
+  EXPECT_THROW(Material::from_poisson(7850, 2e11, -1.0), std::invalid_argument);
 }
 
 TEST(BeamProperties, StiffnessAndInertiaFromSection) {

@@ -69,9 +69,13 @@ need(status)
 if(NOT value STREQUAL STATUS)
   message(FATAL_ERROR "${FILE}: status is '${value}', expected '${STATUS}'")
 endif()
-foreach(key scheme map elements dt steps duration wall_seconds failure nodes_final)
+foreach(key scheme map elements dt steps duration wall_seconds cpu_seconds threads failure nodes_final)
   need(${key})
 endforeach()
+need(threads)
+if(value LESS 1)
+  message(FATAL_ERROR "${FILE}: threads = ${value}")
+endif()
 foreach(key initial final max_rel_error mean_rel_error_first_tenth mean_rel_error_last_tenth
             final_dissipated final_external_work)
   need(energy ${key})
@@ -182,6 +186,7 @@ csv_ok "$D/out/energy.csv" 12 51
 csv_ok "$D/out/trajectory.csv" 8 $((51 * 17))
 summary "$D/out/summary.json" ok
 grep -q '"steps": 500,' "$D/out/summary.json" || fail "summary.json: steps != 500"
+grep -Eq '"cpu_seconds": [0-9]' "$D/out/summary.json" || fail "summary.json: cpu_seconds"
 grep -Eq '^liebeam: 500 steps' "$D/stderr" || fail "no end report on stderr: $(cat "$D/stderr")"
 [ ! -e "$D/out/summary.json.tmp" ] || fail "temporary summary left behind"
 ]=])
@@ -287,7 +292,7 @@ stderr_is_error "cannot create output directory '/dev/null/cannot-be-a-dir'"
 # One iteration to 1e-16 cannot converge: exit 3, files valid, summary says failed.
 flying_beam
 run 3 "$L" simulate "$FB" --set integrator.max_iterations=1 --set integrator.tolerance=1e-16 --set output.every=1 --out "$D/out"
-stderr_is_error "step [0-9]+.*residual"
+stderr_is_error "step [0-9]+.*residual.*to try: a smaller integrator\.dt \(now 0\.001 s\)"
 summary "$D/out/summary.json" failed
 [ "$(head -n 1 "$D/out/energy.csv")" = "$HEADER" ] || fail "energy.csv header"
 rows=$(($(wc -l < "$D/out/energy.csv") - 1))

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -289,6 +290,32 @@ twists = [[0, 0, 1, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 1, 0, 0, 0],
   const SimulationConfig c = parse_config(text, kSource);
   ASSERT_EQ(c.initial.body_twists.size(), 5u);
   EXPECT_EQ(c.initial.body_twists[4][3], 0.5);
+}
+
+// initial.about: the whole beam turns rigidly about a point. Lumped masses
+// m_a, total M (ρA L = 2 here), centre of mass x̄ = (1, 0, 0): the momentum
+// of ṙ_a = v + ω × (r_a − c) is M (v + ω × (x̄ − c)), zero about x̄ at v = 0;
+// its angular momentum about x̄ is ω Σ m_a |r_a − x̄|² + Σ ℓ_a ρJ ω (the
+// sections spin with the beam).
+TEST(ConfigValues, RigidRotationAboutAPoint) {
+  for (const auto& [about, p_expected] :
+       {std::pair{Vector3(1, 0, 0), Vector3(0, 0, 0)}, {Vector3(0, 0, 0), Vector3(0, 2, 0)}}) {
+    char text[200];
+    std::snprintf(text, sizeof text, "\n[initial]\nangular_velocity = [0, 0, 1]\nabout = [%g, %g, %g]\n",
+                  about.x(), about.y(), about.z());
+    const SimulationConfig c = parse_config(kBase + text, kSource);
+    ASSERT_EQ(c.initial.body_twists.size(), 5u);
+    auto integ = make_integrator(c.model, c.initial, c.integrator);
+    const Vector6 m = integ->diagnostics().momentum;
+    EXPECT_LT((linear(m) - p_expected).norm(), 1e-14) << linear(m).transpose();
+    if (about.x() == 1) {
+      // Lumped masses 0.25, 0.5, 0.5, 0.5, 0.25 at x = 0 … 2; ρJ₃ = 0.01 over L = 2.
+      const double expected = 0.25 * 1 + 0.5 * 0.25 + 0 + 0.5 * 0.25 + 0.25 * 1 + 2 * 0.01;
+      EXPECT_NEAR(angular(m).z(), expected, 1e-14);
+    }
+  }
+  EXPECT_CONTAINS(error_of(kBase + "\n[initial]\nabout = [0, 0, 0]\ntwists = [[0, 0, 0, 0, 0, 0]]\n"),
+                  "cannot be combined with initial.twists");
 }
 
 // ------------------------------------------------------------------ overrides

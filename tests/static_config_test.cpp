@@ -77,6 +77,20 @@ TEST(StaticConfig, DefaultsWhenAbsent) {
   EXPECT_EQ(c.statics.max_bisections, d.max_bisections);
 }
 
+// Without static.map the static solve uses the integrator's map when the
+// config gives one (else exp); static.map, when given, wins.
+TEST(StaticConfig, MapFollowsTheIntegratorUnlessGiven) {
+  const std::string no_static = kStatic.substr(0, kStatic.find("[static]"));
+  for (const char* map : {"cayley", "exp"}) {
+    const SimulationConfig c = parse_config(no_static + "[integrator]\nmap = \"" + map + "\"\n",
+                                            "s.toml", {}, ConfigUse::kStatic);
+    EXPECT_EQ(to_string(c.statics.map), std::string(map));
+  }
+  const SimulationConfig given =
+      parse_config(kStatic + "[integrator]\nmap = \"exp\"\n", "s.toml", {}, ConfigUse::kStatic);
+  EXPECT_EQ(given.statics.map, RetractionKind::kCayley);  // kStatic's [static] map
+}
+
 TEST(StaticConfig, BadValuesNameTheKeyAndLine) {
   const auto with = [](const std::string& from, const std::string& to) {
     std::string t = kStatic;

@@ -46,7 +46,8 @@ struct Material {
   double shear = 0;              ///< G [Pa]
   double shear_coefficient = 1;  ///< κ (paper: 1; Timoshenko's 0.8864 for a circle)
 
-  /// G from Poisson's ratio: G = E / (2(1 + ν)).
+  /// G from Poisson's ratio: G = E / (2(1 + ν)), −1 < ν ≤ 0.5 (0.5: G = E/3,
+  /// PyElastica's default).
   static Material from_poisson(double density, double young, double poisson,
                                double shear_coefficient = 1);
 };

@@ -19,6 +19,9 @@ struct RunResult {
   std::string failure;         ///< message of the failed step (with numbers)
   long failed_step = -1;       ///< index of the failed step, −1 if none
   double wall_seconds = 0;     ///< wall time of the stepping loop
+  /// Process CPU time of the stepping loop (all threads; std::clock): on a
+  /// shared machine the measure of the work, where wall time is not.
+  double cpu_seconds = 0;
   int max_iterations = 0;      ///< largest solver iteration count of any node
   double max_residual = 0;     ///< largest final relative residual of any node
   long total_iterations = 0;   ///< Σ over steps of StepStatus::iterations

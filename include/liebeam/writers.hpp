@@ -112,7 +112,8 @@ class TrajectoryCsvWriter final : public Observer {
 /// <pre>
 /// { "status": "ok" | "failed", "failure": null | "message",
 ///   "scheme", "map", "elements", "nodes", "dt", "duration", "time",
-///   "steps", "planned_steps", "wall_seconds",
+///   "steps", "planned_steps", "wall_seconds", "cpu_seconds" (process CPU
+///   time, all threads), "threads" (integrator.threads),
 ///   "energy":   { "initial", "final", "reference", "max_rel_error",
 ///                 "mean_rel_error_first_tenth", "mean_rel_error_last_tenth" },
 ///   "momentum": { "linear_initial": [3], "angular_initial": [3],

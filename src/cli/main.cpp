@@ -141,6 +141,25 @@ int read_config(const SimulateArgs& args, const char* default_example, liebeam::
   return kExitOk;
 }
 
+/// What to try after a step that did not converge, with the values in use.
+std::string failure_hint(const liebeam::IntegratorOptions& o) {
+  char buf[400];
+  const bool coupled = o.scheme != liebeam::Scheme::kExplicit;
+  std::snprintf(buf, sizeof buf,
+                "to try: a smaller integrator.dt (now %.6g s)%s, a larger "
+                "integrator.max_iterations (now %d) or integrator.tolerance (now %.3g)%s",
+                o.dt, coupled ? (" or a larger integrator.max_subdivisions (now " +
+                                 std::to_string(o.max_subdivisions) + ")").c_str()
+                              : "",
+                o.max_iterations, o.tolerance,
+                o.scheme == liebeam::Scheme::kImplicit
+                    ? "; the implicit scheme is unstable on a prestressed string above "
+                      "2√(ρJ₂/T) (docs/schemes.md): integrator.scheme = \"energy-momentum\" "
+                      "is not"
+                    : "");
+  return buf;
+}
+
 int simulate(const SimulateArgs& args) {
   namespace fs = std::filesystem;
 
@@ -248,7 +267,8 @@ int simulate(const SimulateArgs& args) {
 
   if (result.failed)
     return error("solver failure: " + result.failure + "; the files in " + cfg.output.dir +
-                     " are valid up to step " + std::to_string(result.steps),
+                     " are valid up to step " + std::to_string(result.steps) + "; " +
+                     failure_hint(cfg.integrator),
                  kExitSolverFailure);
 
   if (!args.quiet) {
