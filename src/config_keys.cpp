@@ -156,7 +156,7 @@ constexpr ConfigKey kKeys[] = {
     choice("integrator.scheme", "\"explicit\"", "explicit|implicit|energy-momentum", "The scheme (docs/schemes.md)."),
     choice("integrator.map", "\"cayley\"", "cayley|exp", "The retraction τ of the discrete velocities and strains."),
     positive("integrator.dt", "1e-4", "Time step [s]; the explicit scheme refuses one above its stable estimate."),
-    positive("integrator.duration", "", "Simulated time [s]; required by `simulate` unless [audio] sets it."),
+    positive("integrator.duration", "", "Simulated time [s]; required by `simulate` unless [audio] sets it. The run takes round(duration/dt) steps (at least 1, at most 1e12) and says so when that is not the duration."),
     number("integrator.tolerance", "1e-13", "Relative residual of a step's solve (of each node's, explicit scheme).", 0, 1, true, true),
     integer("integrator.max_iterations", "20", "Solver iterations (per node, explicit) before an attempt fails.", 1, 1e6),
     boolean("integrator.allow_unstable_time_step", "false", "Run above the stable estimate (stability studies)."),

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 
 namespace liebeam {
@@ -52,15 +53,27 @@ double EnergyMonitor::mean_rel_error_last_tenth() const {
   return n_last_ ? sum_last_ / n_last_ / e_ref_ : std::nan("");
 }
 
+long planned_steps(double duration, double dt) {
+  if (!(std::isfinite(duration) && duration > 0))
+    throw std::invalid_argument("duration = " + std::to_string(duration) + " violates duration > 0");
+  if (!(std::isfinite(dt) && dt > 0))
+    throw std::invalid_argument("dt = " + std::to_string(dt) + " violates dt > 0");
+  const double steps = duration / dt;
+  if (!(steps <= kMaxSteps)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "duration / dt = %.6g / %.6g = %.3g steps exceeds the ceiling of %.0e steps",
+                  duration, dt, steps, kMaxSteps);
+    throw std::invalid_argument(buf);
+  }
+  return std::max(1L, std::lround(steps));
+}
+
 RunResult run(Integrator& integrator, const RunOptions& options,
               const std::vector<Observer*>& observers) {
   using Clock = std::chrono::steady_clock;
   RunResult result;
-  const double dt = integrator.options().dt;
-  if (!(std::isfinite(options.duration) && options.duration > 0))
-    throw std::invalid_argument("duration = " + std::to_string(options.duration) +
-                                " violates duration > 0");
-  result.planned_steps = std::max(1L, std::lround(options.duration / dt));
+  result.planned_steps = planned_steps(options.duration, integrator.options().dt);
   for (Observer* o : observers) o->begin(integrator, result.planned_steps);
   const auto start = Clock::now();
   const std::clock_t cpu_start = std::clock();

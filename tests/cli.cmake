@@ -263,6 +263,19 @@ run 2 "$L" simulate "$D/syntax.toml"
 stderr_is_error "syntax\.toml:2:[0-9]+: "
 run 2 "$L" simulate "$D/does-not-exist.toml"
 stderr_is_error "does-not-exist\.toml: cannot read config file"
+# Step counts beyond the ceiling (1e12) are refused before any file is
+# written, naming the keys; the sound's duration names [audio]'s.
+run 2 "$L" simulate "$FB" --set integrator.duration=1e16 --out "$D/huge"
+stderr_is_error "integrator\.duration and integrator\.dt: duration / dt = 1e\+16 / 0\.001 = 1e\+19 steps exceeds the ceiling of 1e\+12 steps"
+[ ! -e "$D/huge/summary.json" ] || fail "summary.json written for a refused step count"
+run 2 "$L" simulate "$FB" --set integrator.dt=1e-300 --out "$D/huge"
+stderr_is_error "integrator\.duration and integrator\.dt: .*exceeds the ceiling"
+run 2 "$L" simulate --set audio.duration=1e9 --out "$D/huge"
+stderr_is_error "audio\.duration"
+# A duration that is not a whole number of steps: the end is stated.
+run 0 "$L" simulate "$FB" --set integrator.duration=0.0105 --out "$D/half"
+grep -q "note: integrator.duration = 0.0105 s is not a whole number of steps of 0.001 s: the run took 11 steps and ends at t = 0.011 s" "$D/stderr" || fail "no end-time note: $(cat "$D/stderr")"
+grep -Eq '"time": 0\.01(1|0999999)' "$D/half/summary.json" || fail "summary.json time: $(grep '"time"' "$D/half/summary.json")"
 ]=])
 
   liebeam_cli_test(unstable_time_step [=[

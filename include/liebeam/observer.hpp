@@ -91,6 +91,16 @@ struct RunOptions {
   double progress_interval = 2.0;
 };
 
+/// The most steps a run may plan (1e12: years of CPU at a microsecond a step).
+inline constexpr double kMaxSteps = 1e12;
+
+/// Steps of a run of `duration` at `dt`: round(duration / dt), at least 1 (a
+/// duration that is not a whole number of steps ends at steps · dt, which
+/// RunResult and summary.json's "time" report). Throws std::invalid_argument
+/// unless duration and dt are finite and > 0 and duration / dt ≤ kMaxSteps
+/// (the message gives both values; callers name the keys).
+long planned_steps(double duration, double dt);
+
 /// Steps the integrator for options.duration, feeding the observers. A step
 /// that fails ends the run (result.failed, observers' end() still called);
 /// it is not an exception here so that callers can flush what they wrote.

@@ -190,6 +190,17 @@ int simulate(const SimulateArgs& args) {
   } catch (const std::invalid_argument& e) {
     return error(source + ": " + e.what(), kExitBadInput);
   }
+  // The step count, before any file is written ([audio] sets dt and duration).
+  long planned = 0;
+  try {
+    planned = liebeam::planned_steps(cfg.duration, cfg.integrator.dt);
+  } catch (const std::invalid_argument& e) {
+    return error(source + ": " +
+                     (cfg.audio ? "audio.duration and audio.sample_rate · audio.oversampling: "
+                                : "integrator.duration and integrator.dt: ") +
+                     e.what(),
+                 kExitBadInput);
+  }
 
   // Output folder and files.
   const fs::path dir(cfg.output.dir);
@@ -284,6 +295,13 @@ int simulate(const SimulateArgs& args) {
                   monitor.angular_max_abs_change(), result.iterations_per_step(),
                   result.solve_seconds_per_step(), cfg.output.dir.c_str());
     std::cerr << buf << std::endl;
+    const double end = static_cast<double>(planned) * cfg.integrator.dt;
+    if (!result.failed && std::abs(end - cfg.duration) > 1e-9 * cfg.duration)
+      std::fprintf(stderr,
+                   "liebeam: note: %s = %.6g s is not a whole number of steps of %.6g s: the run "
+                   "took %ld steps and ends at t = %.6g s\n",
+                   cfg.audio ? "audio.duration" : "integrator.duration", cfg.duration,
+                   cfg.integrator.dt, planned, end);
     if (recorder) {
       const double seconds =
           double(recorder->channels().empty() ? 0 : recorder->channels()[0].size()) /
