@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <memory>
 #include <numbers>
@@ -189,6 +190,17 @@ void AudioOptions::validate() const {
   if (oversampling < 1 || oversampling > 64) invalid("audio.oversampling must be in [1, 64]");
   if (!(duration > 0 && std::isfinite(duration))) invalid("audio.duration must be > 0 [s]");
   if (pickups.empty()) invalid("audio.pickups must list at least one position");
+  // The WAV format's 4 GiB: at most 2^30 32-bit samples over all channels
+  // (checked in floating point: duration · rate may not fit a long).
+  const double frames = duration * sample_rate;
+  if (!(frames * channels() <= kMaxWavSamples)) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf,
+                  "audio.duration = %.6g s is %.4g samples × %d channel(s) at %d Hz, above the "
+                  "%.0f a WAV file holds (4 GiB of 32-bit samples)",
+                  duration, frames, channels(), sample_rate, kMaxWavSamples);
+    invalid(buf);
+  }
   for (double p : pickups)
     if (!is_fraction(p)) invalid("audio.pickups must be fractions of the length in (0, 1)");
   check_transverse(direction, "audio.direction");

@@ -225,7 +225,7 @@ constexpr ConfigKey kKeys[] = {
     table("audio", "Sound: what is recorded and how it is written (synth; simulate with a [string], which then uses the energy–momentum scheme unless integrator.scheme says otherwise, and takes dt and duration from here)."),
     integer("audio.sample_rate", "44100", "Output rate [Hz]: 44100, 48000 or 96000.", 1, 1e6),
     integer("audio.oversampling", "4", "Internal steps per output sample: Δt = 1/(sample_rate · oversampling).", 1, 64),
-    positive("audio.duration", "1.0", "Seconds of sound."),
+    positive("audio.duration", "1.0", "Seconds of sound (samples × channels at most 2³⁰: a WAV file's 4 GiB; 6.8 h of mono at 44.1 kHz)."),
     numbers("audio.pickups", "[0.8]", "Fractions of the length in (0, 1), one WAV channel each."),
     choice("audio.quantity", "\"velocity\"", "displacement|velocity|bridge-force|axial-bridge-force", "displacement [m], velocity [m/s], bridge-force [N]: the transverse force on the end pin, or axial-bridge-force [N]: its longitudinal force (along E₁) minus the equilibrium's −T, where phantom partials live (bridge forces: one channel)."),
     vector("audio.direction", "[0, 1, 0]", "Unit, ⟂ E₁: the transverse direction the pickups measure."),

@@ -115,6 +115,11 @@ grep -q '"peak": 0,' "$D/order1/synth.json" || fail "order 1 axial force not zer
 grep -q '"second_order": null' "$D/order1/synth.json" || fail "order 1 reports second-order terms"
 run 2 "$L" synth --set synth.order=3 --out "$D/bad"
 stderr_is_error "synth\.order"
+# More sound than a WAV file holds (2^30 samples): exit 2 naming the key, no allocation.
+for d in 1e300 1e5; do
+  run 2 "$L" synth --set audio.duration=$d --out "$D/bad"
+  stderr_is_error "audio\.duration = (1e\+300|100000) s is .* above the 1073741824 a WAV file holds"
+done
 # A force file relative to the config's folder.
 printf 'time,force\n0,0\n0.001,1\n0.002,0\n' > "$D/hit.csv"
 run 0 "$L" synth "$D/c4.toml" --quiet --out "$D/file" --set audio.duration=0.05 \

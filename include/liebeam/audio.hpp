@@ -114,6 +114,9 @@ double decay_rate(const Losses& losses, const StringLossParameters& string, doub
 std::pair<double, double> decay_coefficients(const Losses& losses,
                                              const StringLossParameters& string);
 
+/// Samples (over all channels) a WAV file holds: 4 GiB of 32-bit samples.
+inline constexpr double kMaxWavSamples = 1073741824.0;  // 2^30
+
 /// [audio]: what is recorded and how it is written.
 struct AudioOptions {
   enum class Quantity {
@@ -128,7 +131,7 @@ struct AudioOptions {
   enum class SampleFormat { kFloat, kPcm24 };
   int sample_rate = 44100;  ///< 44100, 48000 or 96000 [Hz]
   int oversampling = 4;     ///< internal steps per output sample (≥ 1); Δt = 1/(rate · oversampling)
-  double duration = 1.0;    ///< [s] (> 0)
+  double duration = 1.0;    ///< [s] (> 0; samples × channels ≤ kMaxWavSamples)
   std::vector<double> pickups{0.8};  ///< fractions of the length, one WAV channel each
   Quantity quantity = Quantity::kVelocity;
   Vector3 direction = Vector3::UnitY();  ///< unit, ⟂ E₁
