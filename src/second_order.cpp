@@ -67,6 +67,12 @@ std::vector<double> element_third_derivatives(const Discretisation& d, int e, co
 
 }  // namespace
 
+Eigen::VectorXd dof_vector(const std::vector<Vector6>& per_node, const Linearisation& lin) {
+  Eigen::VectorXd x(static_cast<Eigen::Index>(lin.dof_node.size()));
+  for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = per_node.at(lin.dof_node[i])[lin.dof_component[i]];
+  return x;
+}
+
 SecondOrderModel::SecondOrderModel(const BeamModel& model, RetractionKind map,
                                    const std::vector<Se3>& g)
     : linear_(linearise(model, map, g)), g0_(g) {

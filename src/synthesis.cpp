@@ -152,13 +152,6 @@ void accumulate_runs(const int* k, const int* x, const int* y, const int* length
   }
 }
 
-/// Mode m's shape as a vector over the free dofs of `lin`.
-Eigen::VectorXd dof_vector(const Mode& m, const Linearisation& lin) {
-  Eigen::VectorXd x(static_cast<Eigen::Index>(lin.dof_node.size()));
-  for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = m.shape[lin.dof_node[i]][lin.dof_component[i]];
-  return x;
-}
-
 /// The order-2 modes reached from the basis' modes and the terms C, D, E of
 /// (4) (synthesis.hpp): every axial and torsional mode is a candidate; the
 /// coefficients are projections of N₂ and G₂ onto the candidates, computed on
@@ -177,9 +170,9 @@ void add_second_order_modes(const SecondOrderModel& model2, const ModesResult& m
   out->pickup.assign(b.pickup.size(), {});
   if (K == 0) return;
   std::vector<Eigen::VectorXd> phi;
-  for (int i = 0; i < M; ++i) phi.push_back(dof_vector(modes.modes[b.mode[i]], lin));
+  for (int i = 0; i < M; ++i) phi.push_back(dof_vector(modes.modes[b.mode[i]].shape, lin));
   Eigen::MatrixXd targets(model2.dofs(), K);
-  for (int k = 0; k < K; ++k) targets.col(k) = dof_vector(modes.modes[candidate[k]], lin);
+  for (int k = 0; k < K; ++k) targets.col(k) = dof_vector(modes.modes[candidate[k]].shape, lin);
   // The dofs where some candidate is not zero (above its round-off).
   const double scale = targets.cwiseAbs().maxCoeff();
   std::vector<char> rows(model2.dofs(), 0);
@@ -197,10 +190,11 @@ void add_second_order_modes(const SecondOrderModel& model2, const ModesResult& m
     return t;
   };
   const Eigen::MatrixXd on_support = compact(support), on_rotations = compact(rotation_support);
-  auto project = [&](const std::vector<int>& on, const Eigen::VectorXd& f) -> Eigen::VectorXd {
+  auto project = [](const Eigen::MatrixXd& t, const std::vector<int>& on,
+                    const Eigen::VectorXd& f) -> Eigen::VectorXd {
     Eigen::VectorXd g(static_cast<Eigen::Index>(on.size()));
     for (size_t j = 0; j < on.size(); ++j) g[static_cast<Eigen::Index>(j)] = f[on[j]];
-    return (&on == &support ? on_support : on_rotations) * g;
+    return t * g;
   };
   // C: one column per pair (m ≤ n), doubled for m < n (the sum runs over both orders).
   std::vector<std::pair<int, int>> pairs;
@@ -208,7 +202,7 @@ void add_second_order_modes(const SecondOrderModel& model2, const ModesResult& m
   for (int m = 0; m < M; ++m)
     for (int n = m; n < M; ++n) {
       C.col(static_cast<Eigen::Index>(pairs.size())) =
-          (m == n ? 1.0 : 2.0) * project(support, model2.potential_force(phi[m], phi[n], rows));
+          (m == n ? 1.0 : 2.0) * project(on_support, support, model2.potential_force(phi[m], phi[n], rows));
       pairs.emplace_back(m, n);
     }
   const double largest = C.cwiseAbs().maxCoeff();
@@ -228,14 +222,15 @@ void add_second_order_modes(const SecondOrderModel& model2, const ModesResult& m
       const Eigen::VectorXd f = m == n ? gv[m]
                                        : Eigen::VectorXd(model2.inertial_force(zero, phi[m] + phi[n], zero) -
                                                          gv[m] - gv[n]);
-      const Eigen::VectorXd c = project(rotation_support, f);
+      const Eigen::VectorXd c = project(on_rotations, rotation_support, f);
       const double w = b.omega[m] * b.omega[n];
       for (int k = 0; k < K; ++k)
         if (std::abs(c[k]) * w > floor) gyroscopic.push_back({k, m, n, c[k]});
     }
     for (int m = 0; m < M; ++m)
       for (int n = 0; n < M; ++n) {
-        const Eigen::VectorXd c = project(rotation_support, model2.inertial_force(phi[m], zero, phi[n]));
+        const Eigen::VectorXd c =
+            project(on_rotations, rotation_support, model2.inertial_force(phi[m], zero, phi[n]));
         const double w = b.omega[n] * b.omega[n];
         for (int k = 0; k < K; ++k)
           if (std::abs(c[k]) * w > floor) inertial.push_back({k, m, n, c[k]});
@@ -711,28 +706,28 @@ double ModalSynthesizer::hammer_energy() const {
 }
 
 double ModalSynthesizer::output(int p) const {
-  double s = 0;
-  const int m = basis_.size();
+  // s + Σ w_i x_i, in order (the order-2 weights are empty at order 1).
+  auto add = [](const std::vector<double>& w, const std::vector<double>& x, double s) {
+    for (size_t i = 0; i < w.size(); ++i) s += w[i] * x[i];
+    return s;
+  };
+  const SecondOrderModes& s2 = basis_.second;
   switch (audio_.quantity) {
     case AudioOptions::Quantity::kDisplacement: {
-      const double* c = basis_.pickup[p].data();
-      for (int i = 0; i < m; ++i) s += c[i] * q_[i];
-      break;
+      const double s = add(basis_.pickup[p], q_, 0);
+      return b_.empty() ? s : add(s2.pickup[p], b_, s);
     }
     case AudioOptions::Quantity::kVelocity: {
-      const double* c = basis_.pickup[p].data();
-      for (int i = 0; i < m; ++i) s += c[i] * v_[i];
-      break;
+      const double s = add(basis_.pickup[p], v_, 0);
+      return b_.empty() ? s : add(s2.pickup[p], bv_, s);
     }
     case AudioOptions::Quantity::kBridgeForce:
-      for (int i = 0; i < m; ++i) s += basis_.bridge[i] * q_[i];
-      break;
-    case AudioOptions::Quantity::kAxialBridgeForce:
-      for (int i = 0; i < static_cast<int>(basis_.axial_bridge.size()); ++i)
-        s += basis_.axial_bridge[i] * q_[i];
+      return add(s2.bridge, b_, add(basis_.bridge, q_, 0));
+    case AudioOptions::Quantity::kAxialBridgeForce: {
+      double s = add(basis_.axial_bridge, q_, 0);
       if (!axial_motion_.empty()) {
         // yᵀ W y, y = S a (S row-major in axial_shapes_).
-        const int r = static_cast<int>(axial_motion_.size());
+        const int m = basis_.size(), r = static_cast<int>(axial_motion_.size());
         double* y = axial_motion_.data();
         for (int i = 0; i < r; ++i) {
           const double* row = axial_shapes_.data() + static_cast<size_t>(i) * m;
@@ -740,30 +735,14 @@ double ModalSynthesizer::output(int p) const {
           for (int n = 0; n < m; ++n) acc += row[n] * q_[n];
           y[i] = acc;
         }
-        const auto& W = basis_.second.axial_bridge_hessian;
+        const auto& W = s2.axial_bridge_hessian;
         for (int i = 0; i < r; ++i)
           for (int j = 0; j < r; ++j) s += y[i] * W(i, j) * y[j];
       }
-      break;
+      return add(s2.axial_bridge, b_, s);
+    }
   }
-  // Order 2: the reached modes' linear weights (the quadratic part is above).
-  const SecondOrderModes& s2 = basis_.second;
-  const int k2 = static_cast<int>(b_.size());
-  switch (audio_.quantity) {
-    case AudioOptions::Quantity::kDisplacement:
-      for (int k = 0; k < k2; ++k) s += s2.pickup[p][k] * b_[k];
-      break;
-    case AudioOptions::Quantity::kVelocity:
-      for (int k = 0; k < k2; ++k) s += s2.pickup[p][k] * bv_[k];
-      break;
-    case AudioOptions::Quantity::kBridgeForce:
-      for (int k = 0; k < k2; ++k) s += s2.bridge[k] * b_[k];
-      break;
-    case AudioOptions::Quantity::kAxialBridgeForce:
-      for (int k = 0; k < k2; ++k) s += s2.axial_bridge[k] * b_[k];
-      break;
-  }
-  return s;
+  return 0;
 }
 
 void ModalSynthesizer::step_first_order() {

@@ -28,11 +28,8 @@ using testing::TestString;
 /// stretch T/EA, i.e. a smaller EA/T): the A² axial motion is then larger
 /// against the A³ pitch glide that accumulates over the periods compared.
 TestString stretched_string(int elements, double tension) {
-  std::string text = testing::piano_c4_toml(elements);
-  const std::string old = "tension = 670.0";
-  text.replace(text.find(old), old.size(), "tension = " + std::to_string(tension));
   TestString s;
-  s.config = parse_config(text, "<stretched>", {}, ConfigUse::kStatic);
+  s.config = parse_config(testing::piano_c4_toml(elements, tension), "<stretched>", {}, ConfigUse::kStatic);
   s.modes = compute_modes(s.config.model, s.map, s.config.initial.poses, 0);
   for (const Mode& m : s.modes.modes)
     if (m.kind == ModeKind::kTransverse && m.plane == 2) s.transverse.push_back(m);
@@ -103,13 +100,8 @@ Runs run_both(const TestString& s, const std::vector<double>& amplitudes, double
   const ModesResult& modes = s.modes;
   const SecondOrderModel model2(s.config.model, s.map, s.config.initial.poses);
   const Linearisation& lin = model2.linear();
-  auto dof = [&](const Mode& m) {
-    Eigen::VectorXd x(model2.dofs());
-    for (int i = 0; i < model2.dofs(); ++i) x[i] = m.shape[lin.dof_node[i]][lin.dof_component[i]];
-    return x;
-  };
-  Eigen::VectorXd xi_dofs(model2.dofs());
-  for (int i = 0; i < model2.dofs(); ++i) xi_dofs[i] = xi[lin.dof_node[i]][lin.dof_component[i]];
+  auto dof = [&](const Mode& m) { return dof_vector(m.shape, lin); };
+  const Eigen::VectorXd xi_dofs = dof_vector(xi, lin);
   for (int order : {1, 2}) {
     SynthOptions so;
     so.order = order;

@@ -30,9 +30,7 @@ namespace {
 /// A [string] config for synth: the C4 string's wire at `tension` (670 N:
 /// the C4 string; 4800 N: stretch 3 %, EA/T = 33.6), plucked at 0.25 L.
 SimulationConfig string_config(int elements, double tension, const std::string& extra = "") {
-  std::string text = testing::piano_c4_toml(elements);
-  const std::string old = "tension = 670.0";
-  text.replace(text.find(old), old.size(), "tension = " + std::to_string(tension));
+  std::string text = testing::piano_c4_toml(elements, tension);
   text += "[excitation]\ntype = \"pluck\"\npluck = \"release\"\nposition = 0.25\namplitude = 1e-4\n"
           "[audio]\nsample_rate = 44100\noversampling = 8\nduration = 0.01\npickups = [0.5]\n"
           "quantity = \"axial-bridge-force\"\nnormalize = false\n" +
@@ -45,12 +43,6 @@ ModalBasis basis_of(const SimulationConfig& cfg, int order) {
   o.order = order;
   return modal_basis(cfg.model, *cfg.string, *cfg.excitation, cfg.losses, *cfg.audio,
                      cfg.integrator.map, o);
-}
-
-Eigen::VectorXd dof_vector(const Mode& m, const Linearisation& lin) {
-  Eigen::VectorXd x(static_cast<Eigen::Index>(lin.dof_node.size()));
-  for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = m.shape[lin.dof_node[i]][lin.dof_component[i]];
-  return x;
 }
 
 TEST(Volterra, TransversePairsReachTheAxialModesOfTheirSumAndDifferenceWavenumbers) {
@@ -109,9 +101,9 @@ TEST(Volterra, NoOtherModeIsReachedByTransversePairs) {
   for (size_t i = 0; i < transverse.size(); ++i)
     for (size_t j = i; j < transverse.size(); ++j) {
       const Mode &m = modes.modes[transverse[i]], &n = modes.modes[transverse[j]];
-      const Eigen::VectorXd f = model2.potential_force(dof_vector(m, lin), dof_vector(n, lin));
+      const Eigen::VectorXd f = model2.potential_force(dof_vector(m.shape, lin), dof_vector(n.shape, lin));
       for (const Mode& k : modes.modes) {
-        const double c = std::abs(dof_vector(k, lin).dot(f));
+        const double c = std::abs(dof_vector(k.shape, lin).dot(f));
         const bool allowed = m.plane == n.plane ? k.kind == ModeKind::kAxial : k.kind == ModeKind::kTorsional;
         (allowed ? reached : other) = std::max(allowed ? reached : other, c);
       }
@@ -163,11 +155,11 @@ TEST(Volterra, CascadeIsTheOrderTwoTermOfTheSecondOrderModel) {
     ASSERT_TRUE(b2.second.gyroscopic.empty() && b2.second.inertial.empty());
     Galerkin g{model2, {}, Eigen::VectorXd(b2.size() + b2.second.size())};
     for (int i = 0; i < b2.size(); ++i) {
-      g.phi.push_back(dof_vector(modes.modes[b2.mode[i]], model2.linear()));
+      g.phi.push_back(dof_vector(modes.modes[b2.mode[i]].shape, model2.linear()));
       g.omega[i] = b2.omega[i];
     }
     for (int k = 0; k < b2.second.size(); ++k) {
-      g.phi.push_back(dof_vector(modes.modes[b2.second.mode[k]], model2.linear()));
+      g.phi.push_back(dof_vector(modes.modes[b2.second.mode[k]].shape, model2.linear()));
       g.omega[b2.size() + k] = b2.second.omega[k];
     }
     // The same initial state: the order-2 release (static to second order), at rest.
@@ -292,13 +284,12 @@ TEST(Volterra, AxialBridgeForceMatchesTheFullStringOnAShortRecord) {
   // Order 2 from the same modal velocities.
   ModalBasis b = basis_of(cfg, 2);
   const Linearisation& lin = linearise(cfg.model, s.map, cfg.initial.poses);
-  Eigen::VectorXd xi_dofs(static_cast<Eigen::Index>(lin.dof_node.size()));
-  for (Eigen::Index i = 0; i < xi_dofs.size(); ++i) xi_dofs[i] = xi[lin.dof_node[i]][lin.dof_component[i]];
+  const Eigen::VectorXd xi_dofs = dof_vector(xi, lin);
   b.initial.assign(b.size(), 0.0);
   b.second.initial.assign(b.second.size(), 0.0);
   b.initial_velocity.resize(b.size());
   for (int i = 0; i < b.size(); ++i)
-    b.initial_velocity[i] = dof_vector(s.modes.modes[b.mode[i]], lin).dot(lin.mass.cwiseProduct(xi_dofs));
+    b.initial_velocity[i] = dof_vector(s.modes.modes[b.mode[i]].shape, lin).dot(lin.mass.cwiseProduct(xi_dofs));
   ModalSynthesizer syn(b, *cfg.excitation, *cfg.audio);
   for (long j = 0; j < samples; ++j) {
     if (j > 0) syn.step();

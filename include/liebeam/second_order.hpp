@@ -65,6 +65,10 @@ Se3T<T> displaced_pose(const Se3& g0, const Vector6T<T>& q) {
                  Vector3T<T>(g0.r.cast<T>() + R0 * linear(q)));
 }
 
+/// Per-node twists (Mode::shape, body twists) as a vector over the free dofs
+/// of `lin`: entry i is component lin.dof_component[i] of node lin.dof_node[i].
+Eigen::VectorXd dof_vector(const std::vector<Vector6>& per_node, const Linearisation& lin);
+
 class SecondOrderModel {
  public:
   /// The model of `model` about poses g (an unloaded equilibrium). Throws

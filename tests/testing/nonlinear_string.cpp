@@ -13,14 +13,14 @@
 
 namespace liebeam::testing {
 
-std::string piano_c4_toml(int elements) {
+std::string piano_c4_toml(int elements, double tension) {
   const double mu = 6.3387e-3, rho = 7850, T = 670, E = 2e11;
   const double A = mu / rho, alpha = T / (E * A);
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "[string]\nlength = 0.62\nelements = %d\ndiameter = %.17g\ndensity = %.17g\n"
-                "young = 2.0e11\npoisson = 0.3\nshear_coefficient = 0.8864\ntension = 670.0\n",
-                elements, 2 * std::sqrt(A / std::numbers::pi), rho * (1 + alpha));
+                "young = 2.0e11\npoisson = 0.3\nshear_coefficient = 0.8864\ntension = %.17g\n",
+                elements, 2 * std::sqrt(A / std::numbers::pi), rho * (1 + alpha), tension);
   return buf;
 }
 

@@ -28,7 +28,9 @@ namespace liebeam::testing {
 /// L = 0.62 m, μ = 6.3387e-3 kg/m (stretched), T = 670 N, ρ = 7850, E = 2e11,
 /// ν = 0.3, κ = 0.8864; ρ and A = μ/ρ read as the stretched state's
 /// (unstretched density ρ(1+α)), as `liebeam example steel-string` does.
-std::string piano_c4_toml(int elements);
+/// `tension` other than 670 N keeps this section and density (the C4 wire at
+/// another stretch: tests/volterra_*_test.cpp).
+std::string piano_c4_toml(int elements, double tension = 670.0);
 
 struct TestString {
   SimulationConfig config;  ///< model (pinned–pinned) and initial.poses = equilibrium
