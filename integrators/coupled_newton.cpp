@@ -143,6 +143,7 @@ class NewtonSolver final : public CoupledSolver {
   bool refresh(CoupledSystem& s, CoupledSolveReport* rep) {
     s.set_point(u_);
     if (!s.evaluate(r_, &J_)) return false;
+    s.keep_point();
     ++rep->jacobian_evaluations;
     return factor(s, rep);
   }
@@ -199,10 +200,13 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
   };
   // Back at u_ (the last accepted point), evaluated there.
   auto back_to_point = [&] {
-    s.set_point(u_);
-    s.evaluate(r_, nullptr);
+    if (!s.restore_point()) {
+      s.set_point(u_);
+      s.evaluate(r_, nullptr);
+    }
     std::tie(rep.relative_residual, rep.worst_node) = s.relative_residual();
   };
+  s.keep_point();
   for (int it = 1; it <= o.max_iterations; ++it) {
     if (!factored_ && !refresh(s, &rep)) {
       rep.message = "Newton: " + (why_.empty() ? std::string("non-finite Jacobian") : why_);
@@ -287,6 +291,7 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
     }
     std::swap(u_, trial_);
     std::swap(r_, r_trial_);
+    s.keep_point();
     at_point_ = false;
     const double contraction = m > 0 ? std::sqrt(m_trial / m) : 0;
     m = m_trial;

@@ -127,6 +127,12 @@ class CoupledSystem {
   /// been evaluated there). The magnitudes |∂r/∂u| it needs may come from
   /// the last Jacobian evaluated at a nearby point.
   virtual bool within_noise() = 0;
+  /// The current iterate is the solver's last accepted point: a system that
+  /// can keeps its evaluation so that restore_point() needs none.
+  virtual void keep_point() {}
+  /// Returns to the kept point, evaluated there; false if nothing is kept
+  /// (the solver then sets the point and evaluates it).
+  virtual bool restore_point() { return false; }
 };
 
 /// Options of one solve (the scheme fills them from IntegratorOptions).

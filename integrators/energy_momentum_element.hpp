@@ -324,7 +324,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   const Vector6T<T> pull = coadjoint<T>(Y, v1);
   out->force_a = -pull;
   out->force_b = coadjoint<T>(h, pull);
-  if (!c_blend_rounding.isZero()) {
+  if ((c_blend_rounding.array() != 0.0).any()) {
     // |Ad_Yᵀ| |dτ⁻¹_{ρ_m}ᵀ| and |Ad_hᵀ| applied to the c blend's rounding.
     const Matrix6T<T> AdY = Y.Ad(), Dinv = Map::dtau_inv(rho_m);
     Matrix6 Ay, Dm;
@@ -502,13 +502,30 @@ Eigen::Matrix<double, 3, 6> load_arm_jacobian(const Vector6& zeta, const Vector3
   }
 }
 
-/// f̄ of (3.9) for the spatial load (M, F) at pose g and increment ζ.
+/// s of (3.9) given τ(ζ) (Cayley: ½t, without a second map).
 template <typename Map, typename T>
-Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T>& zeta) {
+Vector3T<T> load_arm(const Vector6T<T>& zeta, const Se3T<T>& tau) {
+  if constexpr (std::is_same_v<Map, CayleyMap>) {
+    return T(0.5) * tau.r;
+  } else {
+    return load_arm<Map, T>(zeta);
+  }
+}
+
+/// f̄ of (3.9) for the spatial load (M, F) at pose g and increment ζ, with
+/// τ = τ(ζ); exactly zero without a load.
+template <typename Map, typename T>
+Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T>& zeta,
+                          const Se3T<T>& tau) {
+  if ((spatial.array() == 0.0).all()) return Vector6T<T>::Zero();
   const Vector3 M = g.R.transpose() * angular(spatial);
   const Vector3 F = g.R.transpose() * linear(spatial);
-  const Vector3T<T> s = load_arm<Map, T>(zeta);
+  const Vector3T<T> s = load_arm<Map, T>(zeta, tau);
   return twist<T>(Vector3T<T>(M.cast<T>() + s.cross(F.cast<T>())), F.cast<T>());
+}
+template <typename Map, typename T>
+Vector6T<T> body_load_bar(const Se3& g, const Vector6& spatial, const Vector6T<T>& zeta) {
+  return body_load_bar<Map, T>(g, spatial, zeta, Se3T<T>(Map::tau(zeta)));
 }
 
 /// Node terms of (3.4): M ζ/Δt − ½μ − ½ Ad_{τ(ζ)}ᵀ(μ + Δt f̄ − c M ζ), with
@@ -518,7 +535,7 @@ template <typename Map, typename T>
 Vector6T<T> node_residual(const Vector6T<T>& z, const NodeMaps<T>& maps, const Vector6& M,
                           const Vector6& mu, const Se3& g, const Vector6& spatial_load, double dt,
                           double mass_damping, Vector6T<T>* load_bar, Matrix6* jac = nullptr) {
-  const Vector6T<T> fbar = body_load_bar<Map, T>(g, spatial_load, z);
+  const Vector6T<T> fbar = body_load_bar<Map, T>(g, spatial_load, z, maps.tau);
   Vector6T<T> kick = mu.cast<T>() + T(dt) * fbar;
   if (mass_damping != 0) kick -= (mass_damping * M).cast<T>().cwiseProduct(z);  // (3.12)
   const Se3T<T>& tau = maps.tau;

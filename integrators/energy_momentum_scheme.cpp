@@ -95,19 +95,18 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   bool evaluate(std::span<Vector6> r, detail::BlockTridiagonal* J) override;
   const Vector6& row_weight(int a) const override { return row_weight_[a]; }
   double residual_scale() const override { return residual_scale_; }
-  std::pair<double, int> relative_residual() const override { return scaled_residual(check_); }
+  std::pair<double, int> relative_residual() const override { return scaled_residual(current()); }
   bool within_noise() override { return noise_test(); }
 
   /// Loads averaged over [t, t + h] and the driven ends' targets at t + h.
   void prepare_step(double h);
 
-  /// Node and element terms of (3.4) at ζ = zeta_, with Jacobians if asked.
+  /// Node and element terms of (3.4) at ζ = zeta_ (the values; their
+  /// Jacobians are in TermJacobians).
   struct Terms {
     std::vector<detail::em::NodeMaps<double>> maps;  ///< τ(ζ_a), τ(ζ_a/2) (and dτ)
     std::vector<Vector6> node;         ///< M ζ/Δt − ½μ − ½Ad_τᵀ(μ + Δt f̄)
-    std::vector<Matrix6> node_jac;
     std::vector<Vector12> elem;        ///< ½Δt (Ad_{τ_a}ᵀ F_a, Ad_{τ_b}ᵀ F_b)
-    std::vector<Matrix12> elem_jac;
     std::vector<Vector6> load_bar;     ///< f̄_a
     std::vector<Vector12> force;       ///< (F_a, F_b) per element
     std::vector<Vector12> rounding;    ///< ½Δt (rounding_a, rounding_b) per element, (3.14)
@@ -118,11 +117,21 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
     std::vector<double> elem_energy, elem_dissipation;
     std::vector<Eigen::Vector2d> elem_magnitude;
     /// Driven pin a (3.13): its rows are pin_left·(rows of (3.4)), the
-    /// reaction eliminated; pin_extra = ∂(pin_left r_a)/∂ζ_a at fixed r_a.
-    std::vector<Matrix6> pin_left, pin_extra;
+    /// reaction eliminated.
+    std::vector<Matrix6> pin_left;
     double delta_energy = 0;           ///< Σ_e Φ_e(ρ) − Φ_e(0)
     double dissipation = 0;            ///< ΔD of (3.11)–(3.12)
   };
+  /// The Jacobians of the last evaluation that asked for them (one set,
+  /// shared by both Terms buffers: the round-off test (3.14) takes its
+  /// magnitudes from a nearby point).
+  struct TermJacobians {
+    std::vector<Matrix6> node;   ///< ∂(node term)/∂ζ_a
+    std::vector<Matrix12> elem;  ///< ∂(elem term)/∂(ζ_a, ζ_b)
+    /// Driven pin a: ∂(pin_left r_a)/∂ζ_a at fixed r_a.
+    std::vector<Matrix6> pin_extra;
+  };
+  /// Evaluates the terms at zeta_ into *t and, if asked, their Jacobians into jac_.
   void evaluate_terms(bool jacobians, Terms* t) const;
   /// One element's part of evaluate_terms.
   void element_terms(int e, bool jacobians, Terms* t) const;
@@ -133,16 +142,33 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   /// max_a ‖k ⊙ r_a‖ / magnitude_a and its node; (3.10).
   std::pair<double, int> scaled_residual(const Terms& t) const;
   /// Rows of node a that are equations (6, 3 for pinned, 0 for clamped).
-  Vector6 row_mask(int a) const;
+  const Vector6& row_mask(int a) const { return rows_[a]; }
+  /// The same from the support (fills rows_).
+  Vector6 support_rows(int a) const;
   /// The Jacobian of node a's rows (residual()) in ζ_b, b = a−1, a, a+1.
   Matrix6 row_jacobian(const Terms& t, int a, int b) const;
   /// … in the tangent coordinates u_b.
   Matrix6 tangent_jacobian(const Terms& t, int a, int b) const;
   /// All blocks of the tangent Jacobian.
   void assemble(const Terms& t, detail::BlockTridiagonal* J) const;
-  /// (3.14) at zeta_ (evaluated into check_).
+  /// (3.14) at zeta_ (evaluated into current()).
   bool noise_test();
-  bool driven_pin(int a) const { return motion_[a] && discretisation().support(a) == Support::kPinned; }
+  /// The terms of the current iterate zeta_ (its last evaluation).
+  Terms& current() { return terms_[at_]; }
+  const Terms& current() const { return terms_[at_]; }
+  // CoupledSystem: the solver's last accepted point, kept in the other
+  // buffer so that returning to it needs no evaluation.
+  void keep_point() override {
+    kept_ = at_;
+    kept_zeta_ = zeta_;
+  }
+  bool restore_point() override {
+    if (kept_ < 0) return false;
+    zeta_ = kept_zeta_;
+    at_ = kept_;
+    return true;
+  }
+  bool driven_pin(int a) const { return driven_pin_[a] != 0; }
   /// (ω, v(ω)) of driven pin a: τ(ζ) lands on its target position.
   Vector6 driven_twist(int a, const Vector3& w) const {
     return detail::driven_pin_unknown<Map>(w, drive_d_[a], 1.0);
@@ -171,9 +197,17 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   std::vector<Vector6> load_now_, load_mean_;
   std::vector<Vector6> load_next_;  ///< scratch: the loads at the end of the step being solved
   Vector6 k_scale_ = Vector6::Ones();  ///< 𝕁^{−½}
-  Terms check_;
-  mutable bool jacobian_available_ = false;  ///< check_ holds Jacobian blocks (of some point)
+  /// Two buffers of terms: terms_[at_] is the evaluation at zeta_; while the
+  /// solver keeps a point (keep_point), its buffer terms_[kept_] is not
+  /// overwritten.
+  Terms terms_[2];
+  int at_ = 0, kept_ = -1;
+  std::vector<Vector6> kept_zeta_;
+  mutable TermJacobians jac_;
+  mutable bool jacobian_available_ = false;  ///< jac_ holds Jacobian blocks (of some point)
   std::vector<Vector6> ulp_;           ///< (3.14): one rounding of the state per node
+  std::vector<Vector6> rows_;         ///< row_mask per node
+  std::vector<char> driven_pin_;      ///< driven_pin per node
   std::vector<Vector6> free_, row_weight_;  ///< tangent components; 𝕁^{−½}/√m_a on the rows
   std::vector<Eigen::Vector2d> weight_max_;  ///< max of row_weight_'s rotational, translational parts
   std::vector<Vector6> mass_;                ///< M_a = m_a 𝕁
@@ -248,6 +282,8 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   weight_max_.resize(n);
   mass_.resize(n);
   for (int a = 0; a < n; ++a) {
+    rows_.push_back(support_rows(a));
+    driven_pin_.push_back(motion_[a] && d.support(a) == Support::kPinned);
     // Tangent coordinates: a driven pin's unknown is its ω; a clamp has none.
     free_[a] = d.support(a) == Support::kClamped ? Vector6::Zero() : row_mask(a);
     // The kinetic-energy norm of node a's rows, 𝕁^{−½}/√m_a.
@@ -266,14 +302,15 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
   load_mean_.assign(n, Vector6::Zero());
   load_next_.assign(n, Vector6::Zero());
   d.spatial_loads(0.0, load_now_);
-  for (Terms* t : {&check_}) {
+  jac_.node.assign(n, Matrix6::Zero());
+  jac_.elem.assign(d.elements(), Matrix12::Zero());
+  jac_.pin_extra.assign(n, Matrix6::Zero());
+  kept_zeta_ = zeta_;
+  for (Terms* t : {&terms_[0], &terms_[1]}) {
     t->maps.resize(n);
     t->pin_left.assign(n, Matrix6::Identity());
-    t->pin_extra.assign(n, Matrix6::Zero());
     t->node.assign(n, Vector6::Zero());
-    t->node_jac.assign(n, Matrix6::Zero());
     t->elem.assign(d.elements(), Vector12::Zero());
-    t->elem_jac.assign(d.elements(), Matrix12::Zero());
     t->load_bar.assign(n, Vector6::Zero());
     t->force.assign(d.elements(), Vector12::Zero());
     t->rounding.assign(d.elements(), Vector12::Zero());
@@ -286,7 +323,7 @@ EnergyMomentumScheme<Map>::EnergyMomentumScheme(Discretisation disc,
 }
 
 template <typename Map>
-Vector6 EnergyMomentumScheme<Map>::row_mask(int a) const {
+Vector6 EnergyMomentumScheme<Map>::support_rows(int a) const {
   switch (discretisation().support(a)) {
     case Support::kClamped: return Vector6::Zero();
     case Support::kPinned: return (Vector6() << 1, 1, 1, 0, 0, 0).finished();
@@ -324,8 +361,8 @@ void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) c
     Eigen::Matrix<double, 6, 12> Ja = jac.force_a, Jb = jac.force_b;
     Ja.leftCols<6>() += detail::em::coadjoint_matrix(out.force_a) * ma.dtau;
     Jb.rightCols<6>() += detail::em::coadjoint_matrix(out.force_b) * mb.dtau;
-    t->elem_jac[e].template topRows<6>() = (0.5 * dt) * (ta.Ad().transpose() * Ja);
-    t->elem_jac[e].template bottomRows<6>() = (0.5 * dt) * (tb.Ad().transpose() * Jb);
+    jac_.elem[e].template topRows<6>() = (0.5 * dt) * (ta.Ad().transpose() * Ja);
+    jac_.elem[e].template bottomRows<6>() = (0.5 * dt) * (tb.Ad().transpose() * Jb);
   }
   t->force[e].template head<6>() = out.force_a;
   t->force[e].template tail<6>() = out.force_b;
@@ -354,7 +391,7 @@ void EnergyMomentumScheme<Map>::evaluate_terms(bool jacobians, Terms* t) const {
     t->maps[a] = detail::em::node_maps<Map, double>(zeta_[a], jacobians);
     t->node[a] = detail::em::node_residual<Map, double>(zeta_[a], t->maps[a], M, mu_[a], g_[a],
                                                         load_mean_[a], dt, c, &t->load_bar[a],
-                                                        jacobians ? &t->node_jac[a] : nullptr);
+                                                        jacobians ? &jac_.node[a] : nullptr);
     t->magnitude[a] = c != 0 ? 0.5 * c * ks.cwiseProduct(Vector6(M.cwiseProduct(zeta_[a]))).norm() : 0;
     t->magnitude[a] += ks.cwiseProduct(Vector6((M / dt).cwiseProduct(zeta_[a]))).norm() +
                        ks.cwiseProduct(mu_[a]).norm() +
@@ -385,8 +422,8 @@ void EnergyMomentumScheme<Map>::evaluate_terms(bool jacobians, Terms* t) const {
     L.template bottomRows<3>().setZero();
     t->pin_left[a] = L;
     if (jacobians) {
-      t->pin_extra[a].setZero();
-      t->pin_extra[a].template topRows<3>() =
+      jac_.pin_extra[a].setZero();
+      jac_.pin_extra[a].template topRows<3>() =
           -detail::em::pin_arm_jacobian<Map>(zeta_[a], Vector3(linear(r)));
     }
     // (3.10) for these rows: the translational terms times the arm |s − t|.
@@ -421,17 +458,17 @@ template <typename Map>
 Matrix6 EnergyMomentumScheme<Map>::row_jacobian(const Terms& t, int a, int b) const {
   Matrix6 J = Matrix6::Zero();
   if (b == a) {
-    J = t.node_jac[a];
-    if (a > 0) J += t.elem_jac[a - 1].template block<6, 6>(6, 6);
-    if (a < static_cast<int>(t.elem.size())) J += t.elem_jac[a].template block<6, 6>(0, 0);
+    J = jac_.node[a];
+    if (a > 0) J += jac_.elem[a - 1].template block<6, 6>(6, 6);
+    if (a < static_cast<int>(t.elem.size())) J += jac_.elem[a].template block<6, 6>(0, 0);
   } else if (b == a - 1) {
-    J = t.elem_jac[a - 1].template block<6, 6>(6, 0);
+    J = jac_.elem[a - 1].template block<6, 6>(6, 0);
   } else {
-    J = t.elem_jac[a].template block<6, 6>(0, 6);
+    J = jac_.elem[a].template block<6, 6>(0, 6);
   }
   if (driven_pin(a)) {
     J = t.pin_left[a] * J;
-    if (b == a) J += t.pin_extra[a];
+    if (b == a) J += jac_.pin_extra[a];
   }
   return J;
 }
@@ -473,22 +510,25 @@ void EnergyMomentumScheme<Map>::set_point(std::span<const Vector6> u) {
 
 template <typename Map>
 bool EnergyMomentumScheme<Map>::evaluate(std::span<Vector6> r, detail::BlockTridiagonal* J) {
-  evaluate_terms(J != nullptr, &check_);
+  // Into the buffer that does not hold the kept point.
+  if (at_ == kept_) at_ = 1 - at_;
+  evaluate_terms(J != nullptr, &current());
+  const Terms& check = current();
   if (scale_pending_) {
     // The rows' global scale for this solve: (3.10)'s largest term at the
     // initial guess (Ceres's row scaling; fixed per solve).
     residual_scale_ = 0;
-    for (double m : check_.magnitude) residual_scale_ = std::max(residual_scale_, m);
+    for (double m : check.magnitude) residual_scale_ = std::max(residual_scale_, m);
     if (!(residual_scale_ > 0)) residual_scale_ = 1;
     scale_pending_ = false;
   }
   bool finite = true;
   for (int a = 0; a < nodes(); ++a) {
-    r[a] = residual(check_, a);
+    r[a] = residual(check, a);
     finite = finite && r[a].allFinite();
   }
   if (J) {
-    assemble(check_, J);
+    assemble(check, J);
     for (int a = 0; a < nodes() && finite; ++a)
       finite = J->diag[a].allFinite() && J->lower[a].allFinite() && J->upper[a].allFinite();
   }
@@ -499,11 +539,11 @@ template <typename Map>
 bool EnergyMomentumScheme<Map>::noise_test() {
   const Discretisation& d = discretisation();
   const int n = d.nodes(), N = d.elements();
-  // The values at zeta_ are in check_; its Jacobian blocks are those of the
+  // The values at zeta_ are in current(); the Jacobian blocks are those of the
   // last Jacobian evaluation (this point or a nearby one: they enter only
   // as magnitudes), evaluated here if there has been none.
-  if (!jacobian_available_) evaluate_terms(true, &check_);
-  const Terms& t = check_;
+  if (!jacobian_available_) evaluate_terms(true, &current());
+  const Terms& t = current();
   double max_mag = 0;
   for (double m : t.magnitude) max_mag = std::max(max_mag, m);
   // ulp_b: one rounding of ζ_b, ε(|ζ_b,i| + |ζ_b|), plus that of the relative
@@ -599,11 +639,13 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
     zeta_[a] = zeta0_[a];
   }
   scale_pending_ = true;  // residual_scale() from the solve's first evaluation
+  kept_ = -1;
   StepStatus status =
       detail::solve_time_step(*solver_, *this, options(), 1, "energy-momentum", t, h);
   if (!status.converged) return status;  // state unchanged
-  // Commit (3.1)–(3.2) from the terms at the solution (check_: the solver
+  // Commit (3.1)–(3.2) from the terms at the solution (current(): the solver
   // leaves the system evaluated at its final iterate).
+  const Terms& solution = current();
   for (int a = 0; a < n; ++a) {
     const Se3 step = Map::tau(zeta_[a]);
     // g^{j+1} = g^j τ(ζ): R^{j+1} = R^j R_τ, u^{j+1} = u^j + R^j t_τ.
@@ -616,13 +658,13 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
                        : Matrix3(0.5 * R * (3 * Matrix3::Identity() - R.transpose() * R));
     u_[a] += g_[a].R * step.r;
     g_next_[a].r = r0_[a] + u_[a];
-    Vector6 p = mu_[a] + h * check_.load_bar[a];
+    Vector6 p = mu_[a] + h * solution.load_bar[a];
     if (mass_damping_ != 0)  // (3.12): −Δt c M ζ/Δt
       p -= (mass_damping_ * d.node_length(a) * d.inertia()).cwiseProduct(zeta_[a]);
-    if (a > 0) p -= h * check_.force[a - 1].template tail<6>();
-    if (a < n - 1) p -= h * check_.force[a].template head<6>();
+    if (a > 0) p -= h * solution.force[a - 1].template tail<6>();
+    if (a < n - 1) p -= h * solution.force[a].template head<6>();
     mu_next_[a] = coadjoint<double>(step, p).cwiseProduct(row_mask(a));
-    work_ += check_.load_bar[a].dot(zeta_[a]);
+    work_ += solution.load_bar[a].dot(zeta_[a]);
     if (motion_[a]) {
       // (3.13): μ from (3.3); the node lands on its target exactly; the
       // driver's work ΔK_a + (F̄_a − f̄_a)·ζ_a + ΔD_a.
@@ -634,15 +676,15 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
         g_next_[a].r = drive_target_[a].r;
       u_[a] = drive_target_[a].r - r0_[a];
       Vector6 F = Vector6::Zero();
-      if (a > 0) F += check_.force[a - 1].template tail<6>();
-      if (a < n - 1) F += check_.force[a].template head<6>();
+      if (a > 0) F += solution.force[a - 1].template tail<6>();
+      if (a < n - 1) F += solution.force[a].template head<6>();
       driver_work_ += 0.5 * (mu_next_[a].dot(mu_next_[a].cwiseQuotient(M)) -
                              mu_[a].dot(mu_[a].cwiseQuotient(M))) +
-                      (F - check_.load_bar[a]).dot(zeta_[a]) +
+                      (F - solution.load_bar[a]).dot(zeta_[a]) +
                       mass_damping_ / h * zeta_[a].dot(M.cwiseProduct(zeta_[a]));
     }
   }
-  dissipated_ += check_.dissipation;
+  dissipated_ += solution.dissipation;
   std::swap(g_, g_next_);
   std::swap(mu_, mu_next_);
   potential_ = 0;
@@ -707,6 +749,7 @@ void EnergyMomentumScheme<Map>::restore_state() {
   dissipated_ = s.dissipated;
   driver_work_ = s.driver_work;
   history_ = s.history;
+  kept_ = -1;
   solver_->invalidate();
 }
 
@@ -721,9 +764,10 @@ EnergyMomentumAcceptance EnergyMomentumScheme<Map>::acceptance_at(const std::vec
   set_frame_step(h_);
   const std::vector<Vector6> saved = zeta_;
   zeta_ = zeta;
-  evaluate_terms(false, &check_);
+  kept_ = -1;
+  evaluate_terms(false, &current());
   EnergyMomentumAcceptance out;
-  std::tie(out.scaled_residual, out.worst_node) = scaled_residual(check_);
+  std::tie(out.scaled_residual, out.worst_node) = scaled_residual(current());
   out.within_noise = noise_test();
   zeta_ = saved;
   return out;

@@ -34,16 +34,26 @@ namespace liebeam {
 struct CayleyMap {
   static constexpr const char* kName = "cayley";
 
+  /// R = I + k(ω^ + ½ω^²), t = (I − ω^/2)⁻¹ v = v + ¼k(2 ω×v + ω×(ω×v)),
+  /// k = 4/(4 + |ω|²), with ω^² = ωωᵀ − |ω|²I (no 3×3 products: the coupled
+  /// schemes evaluate it twice per node and iteration).
   template <typename T>
   static Se3T<T> tau(const Vector6T<T>& xi) {
-    const Vector3T<T> w = angular(xi);
-    const Matrix3T<T> W = hat3<T>(w);
-    const Matrix3T<T> W2 = hat3_squared<T>(w);
-    const T k = T(4) / (T(4) + w.squaredNorm());
-    const Matrix3T<T> I = Matrix3T<T>::Identity();
-    const Matrix3T<T> R = I + k * (W + W2 / T(2));
-    const Matrix3T<T> inv_half = I + (k / T(4)) * (T(2) * W + W2);  // (I − ω^/2)⁻¹
-    return Se3T<T>(R, inv_half * linear(xi));
+    const Vector3T<T> w = angular(xi), v = linear(xi);
+    const T w2 = w.squaredNorm();
+    const T k = T(4) / (T(4) + w2);
+    const T kh = k / T(2);
+    Matrix3T<T> R = kh * (w * w.transpose());
+    R.diagonal().array() += T(1) - kh * w2;
+    const Vector3T<T> kw = k * w;
+    R(0, 1) -= kw.z();
+    R(1, 0) += kw.z();
+    R(0, 2) += kw.y();
+    R(2, 0) -= kw.y();
+    R(1, 2) -= kw.x();
+    R(2, 1) += kw.x();
+    const Vector3T<T> wv = w.cross(v);
+    return Se3T<T>(R, Vector3T<T>(v + (k / T(4)) * (T(2) * wv + w.cross(wv))));
   }
 
   /// ω = 2 vee(R − Rᵀ)/(1 + tr R),  v = (I − ω^/2) r.
