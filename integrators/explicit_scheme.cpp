@@ -269,10 +269,16 @@ Vector3 solve3(const Matrix3& A, const Vector3& b) {
 
 /// s I + h^ (every derivative below is this plus outer products).
 inline Matrix3 hat_plus(const Vector3& h, double s) {
-  Matrix3 m;
-  m << s, -h.z(), h.y(),  //
-      h.z(), s, -h.x(),   //
-      -h.y(), h.x(), s;
+  Matrix3 m;  // entry by entry (the comma initializer does not inline well)
+  m(0, 0) = s;
+  m(1, 0) = h.z();
+  m(2, 0) = -h.y();
+  m(0, 1) = -h.z();
+  m(1, 1) = s;
+  m(2, 1) = h.x();
+  m(0, 2) = h.y();
+  m(1, 2) = -h.x();
+  m(2, 2) = s;
   return m;
 }
 
@@ -352,66 +358,107 @@ class ReducedNode<CayleyMap> {
  public:
   ReducedNode(const Vector6& p, const NodeConstants& c) : p_(p), c_(c) {}
 
+  /// With b = ½x_ω, u = ½x_v (halving is exact): (2.5) with γ = 0 gives
+  /// m_v = C⁻¹p_v, then dcay⁻¹_xᵀm = (m_ω + b×m_ω + b(b·m_ω) + u×f_v, f_v),
+  /// f_v = m_v + b×m_v (CayleyMap::dtau_inv_transpose_times in b, u, its
+  /// two u terms in one).
   double evaluate(const Vector3& w, Vector3* r) {
-    const double alpha = 1 + c_.damping;
-    b_ = (0.5 * c_.dt) * w;
-    kappa_ = 1 / (alpha * (alpha * alpha + b_.squaredNorm()));
+    const double alpha = 1 + c_.damping, h = 0.5 * c_.dt;
     const Vector3 pv = linear(p_);
+    b_ = h * w;
+    kappa_ = 1 / (alpha * (alpha * alpha + b_.squaredNorm()));
     // (2.5) with γ = 0: m_v = C⁻¹p_v, C = αI + b^.
     mv_ = kappa_ * (alpha * alpha * pv - alpha * b_.cross(pv) + b_.dot(pv) * b_);
-    xi_ << w, mv_.cwiseProduct(linear(c_.inv_inertia));
-    const Vector6 m = c_.inertia.cwiseProduct(xi_);
-    mw_ = angular(m);
-    momentum_ = CayleyMap::dtau_inv_transpose_times<double>(Vector6(c_.dt * xi_), m);
-    const Vector6 res = momentum_ + c_.damping * m - p_;
-    *r = angular(res);
-    return res.cwiseAbs2().dot(c_.inv_inertia);
+    const Vector3 v = mv_.cwiseProduct(linear(c_.inv_inertia));
+    u_ = h * v;
+    mw_ = angular(c_.inertia).cwiseProduct(w);
+    bxmv_ = b_.cross(mv_);
+    const Vector3 fv = mv_ + bxmv_;
+    const Vector3 fw = mw_ + b_.cross(mw_) + b_.dot(mw_) * b_ + u_.cross(fv);
+    angular(xi_) = w;
+    linear(xi_) = v;
+    angular(momentum_) = fw;
+    linear(momentum_) = fv;
+    // Residual F − p, F = f + ĉ𝕁ξ (2.4).
+    const Vector3 rw = fw + c_.damping * mw_ - angular(p_);
+    const Vector3 rv = fv + c_.damping * mv_ - pv;
+    *r = rw;
+    return rw.cwiseAbs2().dot(angular(c_.inv_inertia)) +
+           rv.cwiseAbs2().dot(linear(c_.inv_inertia));
   }
 
-  /// (2.7).
+  /// (2.7), entry by entry: b^𝕁_ω − h m_ω^ + Δt b m_ωᵀ + (α𝕁_ω + h(b·m_ω))I − h²κ L K with
+  /// K = κ⁻¹C⁻¹m_v^ = α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ  (b^m_v^ = m_v bᵀ − (b·m_v)I)
+  /// and L = q^𝕁_v⁻¹ + ĉv^, q = p_v − ĉm_v; b×m_v is the evaluation's.
   Matrix3 jacobian() const {
-    const double h = 0.5 * c_.dt, alpha = 1 + c_.damping;
-    const Vector3 Iw = angular(c_.inertia);
-    // b^𝕁_ω − h m_ω^ (column j of b^𝕁_ω: 𝕁_j b×e_j).
-    Matrix3 J = hat_plus(Vector3(-h * mw_), 0);
-    J.col(0) += Iw[0] * Vector3(0, b_.z(), -b_.y());
-    J.col(1) += Iw[1] * Vector3(-b_.z(), 0, b_.x());
-    J.col(2) += Iw[2] * Vector3(b_.y(), -b_.x(), 0);
-    J.noalias() += c_.dt * b_ * mw_.transpose();
-    J.diagonal() += alpha * Iw + Vector3::Constant(h * b_.dot(mw_));
-    // C⁻¹m_v^ = κ[α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ]   (b^m_v^ = m_v bᵀ − (b·m_v)I)
-    Matrix3 K = hat_plus(Vector3(alpha * alpha * mv_), alpha * b_.dot(mv_));
-    K.noalias() -= alpha * mv_ * b_.transpose();
-    K.noalias() += b_ * b_.cross(mv_).transpose();
+    const double h = 0.5 * c_.dt, alpha = 1 + c_.damping, dt = c_.dt;
+    const double* I = c_.inertia.data();
+    const double* Ii = c_.inv_inertia.data();
+    const Vector3& b = b_;
+    const Vector3& mw = mw_;
+    const double hb = h * b.dot(mw);
+    const double m0 = h * mw[0], m1 = h * mw[1], m2 = h * mw[2];
+    Matrix3 J;
+    J(0, 0) = alpha * I[0] + hb + dt * b[0] * mw[0];
+    J(1, 0) = I[0] * b[2] - m2 + dt * b[1] * mw[0];
+    J(2, 0) = -I[0] * b[1] + m1 + dt * b[2] * mw[0];
+    J(0, 1) = -I[1] * b[2] + m2 + dt * b[0] * mw[1];
+    J(1, 1) = alpha * I[1] + hb + dt * b[1] * mw[1];
+    J(2, 1) = I[1] * b[0] - m0 + dt * b[2] * mw[1];
+    J(0, 2) = I[2] * b[1] - m1 + dt * b[0] * mw[2];
+    J(1, 2) = -I[2] * b[0] + m0 + dt * b[1] * mw[2];
+    J(2, 2) = alpha * I[2] + hb + dt * b[2] * mw[2];
+    const double a2 = alpha * alpha, s = alpha * b.dot(mv_);
+    const Vector3 n = a2 * mv_, am = alpha * mv_;
+    Matrix3 K;
+    K(0, 0) = s - am[0] * b[0] + b[0] * bxmv_[0];
+    K(1, 0) = n[2] - am[1] * b[0] + b[1] * bxmv_[0];
+    K(2, 0) = -n[1] - am[2] * b[0] + b[2] * bxmv_[0];
+    K(0, 1) = -n[2] - am[0] * b[1] + b[0] * bxmv_[1];
+    K(1, 1) = s - am[1] * b[1] + b[1] * bxmv_[1];
+    K(2, 1) = n[0] - am[2] * b[1] + b[2] * bxmv_[1];
+    K(0, 2) = n[1] - am[0] * b[2] + b[0] * bxmv_[2];
+    K(1, 2) = -n[0] - am[1] * b[2] + b[1] * bxmv_[2];
+    K(2, 2) = s - am[2] * b[2] + b[2] * bxmv_[2];
     const Vector3 q = linear(p_) - c_.damping * mv_;
-    const Vector3 Iv_inv = linear(c_.inv_inertia);
-    Matrix3 L;  // q^𝕁_v⁻¹ + ĉv^ (column j of q^𝕁_v⁻¹: q×e_j/𝕁_j)
-    L.col(0) = Iv_inv[0] * Vector3(0, q.z(), -q.y());
-    L.col(1) = Iv_inv[1] * Vector3(-q.z(), 0, q.x());
-    L.col(2) = Iv_inv[2] * Vector3(q.y(), -q.x(), 0);
-    if (c_.damping != 0) L += hat_plus(Vector3(c_.damping * linear(xi_)), 0);
-    J.noalias() -= (h * h * kappa_) * (L * K);
+    Matrix3 L;  // q^𝕁_v⁻¹ (column j: q×e_j/𝕁_j) + ĉv^
+    L.diagonal().setZero();
+    L(1, 0) = q[2] * Ii[3];
+    L(2, 0) = -q[1] * Ii[3];
+    L(0, 1) = -q[2] * Ii[4];
+    L(2, 1) = q[0] * Ii[4];
+    L(0, 2) = q[1] * Ii[5];
+    L(1, 2) = -q[0] * Ii[5];
+    if (c_.damping != 0) {
+      const Vector3 cv = c_.damping * linear(xi_);
+      L(1, 0) += cv[2];
+      L(2, 0) -= cv[1];
+      L(0, 1) -= cv[2];
+      L(2, 1) += cv[0];
+      L(0, 2) += cv[1];
+      L(1, 2) -= cv[0];
+    }
+    J.noalias() -= (h * h * kappa_) * L.lazyProduct(K);
     return J;
   }
 
   const Vector6& xi() const { return xi_; }
   const Vector6& momentum() const { return momentum_; }
 
-  /// cay(x) = (I + k(X + ½X²), (I − X/2)⁻¹x_v), k = 4/(4 + θ²), X² = x_ωx_ωᵀ − θ²I.
+  /// cay(x) = (I + k(X + ½X²), (I − X/2)⁻¹x_v) with X = 2b^, k = 1/(1 + |b|²):
+  /// R = I + 2k(b^ + b^²), b^² = bbᵀ − |b|²I, translation 2(u + k(b×u + b×(b×u))).
   Se3 step() const {
-    const Vector6 x = c_.dt * xi_;
-    const Vector3 w = angular(x), v = linear(x);
-    const double theta2 = w.squaredNorm(), k = 4 / (4 + theta2);
-    Matrix3 R = hat_plus(Vector3(k * w), 1 - 0.5 * k * theta2);
-    R.noalias() += (0.5 * k) * w * w.transpose();
-    const Vector3 wv = w.cross(v);
-    return Se3(R, v + (k / 4) * (2 * wv + w.cross(wv)));
+    const double bb = b_.squaredNorm(), k = 1 / (1 + bb), k2 = 2 * k;
+    Matrix3 R = hat_plus(Vector3(k2 * b_), 1 - k2 * bb);
+    R.noalias() += (k2 * b_) * b_.transpose();
+    const Vector3 bu = b_.cross(u_);
+    return Se3(R, 2 * (u_ + k * (bu + b_.cross(bu))));
   }
 
  private:
   Vector6 p_;
   const NodeConstants& c_;
-  Vector3 b_, mv_, mw_;
+  Vector3 b_, u_, mv_, mw_, bxmv_;
   double kappa_ = 0;
   Vector6 xi_, momentum_;
 };
