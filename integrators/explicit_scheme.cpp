@@ -291,37 +291,41 @@ struct NodeConstants {
 };
 
 /// Cross-product form of dexp⁻¹_xᵀm (ExpMap::dtau_inv_transpose_times) from
-/// precomputed coefficients, keeping the vectors the Jacobian (2.8) reuses.
-/// W = x_ω^, V = x_v^; every W² is applied as W²z = x_ω(x_ω·z) − θ²z, which
-/// leaves six cross products for Qᵀa instead of ten:
+/// precomputed coefficients, keeping what the Jacobian (2.8) reuses. W = x_ω^,
+/// V = x_v^; with x×(y×z) = y(x·z) − z(x·y) and W²z = x_ω(x_ω·z) − θ²z every
+/// chain of Qᵀa is a combination of a, x_ω, x_v, Wa, Va and x_v×x_ω, with
+/// wa = x_ω·a, va = x_v·a, wv = x_ω·x_v, t = x_ω·(Va):
 /// <pre>
-///   Qᵀa = −½Va + c(VWa + WVa − WVWa) + q₂(3WVWa − VWWa − WWVa) + q₃(W²VWa + WVW²a),
-///   VW²a = (x_ω·a) x_v×x_ω − θ²Va,  WVW²a = (x_ω·a)(θ²x_v − (x_ω·x_v)x_ω) − θ²WVa,
-///   J⁻ᵀu = u + ½x_ω×u + d W²u
+///   Qᵀa = −½Va + c S₁ + q₂ S₂ + q₃ S₃,   J⁻ᵀu = u + ½x_ω×u + d W²u
+///   S₁ = VWa + WVa − WVWa    = va x_ω + wa x_v − 2wv a + wv Wa
+///   S₂ = 3WVWa − VWWa − WWVa = 2θ² Va − 3wv Wa − wa x_v×x_ω − t x_ω
+///   S₃ = WWVWa + WVWWa       = 2wv(θ²a − wa x_ω)
 /// </pre>
+/// (WVWa = −wv Wa: x_ω·(x_ω×a) = 0). Three cross products instead of ten.
 struct ExpCoTangent {
-  Vector3 a, Wa, Va, VWa, WVa, WWa, WVWa, VWWa, WWVa, WWVWa, WVWWa, y;
+  Vector3 a, Wa, Va, vw, y;  ///< vw = x_v×x_ω
+  double wa = 0, va = 0, wv = 0, t = 0;
 
   Vector6 evaluate(const Vector3& w, const Vector3& v, const detail::So3Coefficients<double>& k,
-                   double d, const Vector6& m) {
+                   double d, const Vector3& m_w, const Vector3& m_v) {
     const double theta2 = w.squaredNorm();
-    auto WW = [&](const Vector3& z) -> Vector3 { return w.dot(z) * w - theta2 * z; };
-    auto JinvT = [&](const Vector3& u) -> Vector3 { return u + w.cross(u) / 2 + d * WW(u); };
-    a = JinvT(Vector3(linear(m)));
+    auto JinvT = [&](const Vector3& u) -> Vector3 {
+      return u + w.cross(u) / 2 + d * (w.dot(u) * w - theta2 * u);
+    };
+    a = JinvT(m_v);
     Wa = w.cross(a);
     Va = v.cross(a);
-    VWa = v.cross(Wa);
-    WVa = w.cross(Va);
-    WWa = WW(a);
-    WVWa = w.cross(VWa);
-    const double wa = w.dot(a);
-    VWWa = wa * v.cross(w) - theta2 * Va;
-    WWVa = WW(Va);
-    WWVWa = WW(VWa);
-    WVWWa = wa * (theta2 * v - w.dot(v) * w) - theta2 * WVa;  // x_ω×(x_v×x_ω) = θ²x_v − (x_ω·x_v)x_ω
-    const Vector3 QTa = -Va / 2 + k.c * (VWa + WVa - WVWa) + k.q2 * (3 * WVWa - VWWa - WWVa) +
-                        k.q3 * (WWVWa + WVWWa);
-    y = angular(m) - QTa;
+    vw = v.cross(w);
+    wa = w.dot(a);
+    va = v.dot(a);
+    wv = w.dot(v);
+    t = w.dot(Va);
+    // Qᵀa collected on a, x_ω, x_v, Wa, Va, x_v×x_ω.
+    const Vector3 QTa = (2 * wv * (k.q3 * theta2 - k.c)) * a +
+                        (k.c * va - k.q2 * t - 2 * k.q3 * wv * wa) * w + (k.c * wa) * v +
+                        ((k.c - 3 * k.q2) * wv) * Wa + (2 * k.q2 * theta2 - 0.5) * Va -
+                        (k.q2 * wa) * vw;
+    y = m_w - QTa;
     return twist<double>(JinvT(y), a);
   }
 };
@@ -481,47 +485,51 @@ class ReducedNode<ExpMap> {
     a2_ = (0.25 - d_ * g) / (alpha * D);
     const Vector3 pv = linear(p_), wp = xw_.cross(pv);
     mv_ = a0_ * pv + a1_ * wp + a2_ * xw_.cross(wp);
-    xi_ << w, mv_.cwiseProduct(linear(c_.inv_inertia));
-    xv_ = c_.dt * linear(xi_);
-    const Vector6 m = c_.inertia.cwiseProduct(xi_);
-    momentum_ = ct_.evaluate(xw_, xv_, k_, d_, m);
-    const Vector6 res = momentum_ + c_.damping * m - p_;
-    *r = angular(res);
-    return res.cwiseAbs2().dot(c_.inv_inertia);
+    const Vector3 v = mv_.cwiseProduct(linear(c_.inv_inertia));
+    angular(xi_) = w;
+    linear(xi_) = v;
+    xv_ = c_.dt * v;
+    const Vector3 mw = angular(c_.inertia).cwiseProduct(w);
+    momentum_ = ct_.evaluate(xw_, xv_, k_, d_, mw, mv_);
+    // Residual F − p, F = f + ĉ𝕁ξ (2.4).
+    const Vector3 rw = angular(momentum_) + c_.damping * mw - angular(p_);
+    const Vector3 rv = linear(momentum_) + c_.damping * mv_ - pv;
+    *r = rw;
+    return rw.cwiseAbs2().dot(angular(c_.inv_inertia)) +
+           rv.cwiseAbs2().dot(linear(c_.inv_inertia));
   }
 
-  /// (2.8). With q = a (the kept J⁻ᵀm_v), va = x_v·a, wa = x_ω·a, t = x_v·(W a):
+  /// (2.8). In the terms of ExpCoTangent (a the kept J⁻ᵀm_v, wa, va, wv, t):
   /// <pre>
-  ///   D_ω = H^ + σI + e₁x_vᵀ + e₂x_ωᵀ,   D_v = (½a − c Wa + q₂WWa − q₂ wa x_ω)^ + c wa I + e₁x_ωᵀ
-  ///   e₁ = −c a + (c − 2q₂)Wa − 2q₃WWa,   s = −(c − 3q₂)va + q₃t,
-  ///   h  = q₂Va − q₃VWa + q₃ va x_ω + q₃ wa x_v,   σ = c va − q₂t − x_ω·h,
-  ///   e₂ = q₂Va − q₃WVa + h + 2(c'S₁ + q₂'S₂ + q₃'S₃),
-  ///   H  = −c Va + (c − 3q₂)VWa + q₂WVa − q₂ wa x_v − q₃(WVWa + VWWa) + s x_ω
+  ///   D_ω = H^ + σI + e₁x_vᵀ + e₂x_ωᵀ,   D_v = ((½ − q₂θ²)a − c Wa)^ + c wa I + e₁x_ωᵀ
+  ///   e₁ = (2q₃θ² − c)a + (c − 2q₂)Wa − 2q₃ wa x_ω,   σ = c va − 2q₃ wv wa,
+  ///   e₂ = 2q₂Va + 2q₃ wv a + 2(c'S₁ + q₂'S₂ + q₃'S₃),
+  ///   H  = (q₃θ² − c)Va − q₃t x_ω − (c − 2q₂)wv a + q₃wv Wa − q₃wa x_v×x_ω
   /// </pre>
-  /// (S₁, S₂, S₃ the cross-product groups of Qᵀa, as in exp_momentum).
+  /// (the chain rule of exp_momentum's ∂_x(Qᵀa) with every chain reduced as in
+  /// ExpCoTangent).
   Matrix3 jacobian() const {
     const Vector3& w = xw_;
     const Vector3& v = xv_;
-    const double dt = c_.dt;
+    const double dt = c_.dt, th2 = theta2_;
     const auto& k = k_;
     const auto dk = detail::so3_coefficient_derivatives(theta2_, k);
     const ExpCoTangent& t = ct_;
     const Vector3& a = t.a;
-    const double va = v.dot(a), wa = w.dot(a), tv = v.dot(t.Wa);
-    const Vector3 S1 = t.VWa + t.WVa - t.WVWa;
-    const Vector3 S2 = 3 * t.WVWa - t.VWWa - t.WWVa;
-    const Vector3 S3 = t.WWVWa + t.WVWWa;
-    const double s = -(k.c - 3 * k.q2) * va + k.q3 * tv;
-    const Vector3 h = k.q2 * t.Va - k.q3 * t.VWa + (k.q3 * va) * w + (k.q3 * wa) * v;
-    const Vector3 e1 = -k.c * a + (k.c - 2 * k.q2) * t.Wa - 2 * k.q3 * t.WWa;
-    const Vector3 e2 =
-        k.q2 * t.Va - k.q3 * t.WVa + h + 2 * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3);
-    const Vector3 H = -k.c * t.Va + (k.c - 3 * k.q2) * t.VWa + k.q2 * t.WVa - (k.q2 * wa) * v -
-                      k.q3 * (t.WVWa + t.VWWa) + s * w;
-    Matrix3 Dw = hat_plus(H, k.c * va - k.q2 * tv - w.dot(h));
+    const double wa = t.wa, va = t.va, wv = t.wv;
+    const Vector3 S1 = va * w + wa * v - (2 * wv) * a + wv * t.Wa;
+    const Vector3 S2 = (2 * th2) * t.Va - (3 * wv) * t.Wa - wa * t.vw - t.t * w;
+    const Vector3 S3 = (2 * wv) * (th2 * a - wa * w);
+    const Vector3 e1 =
+        (2 * k.q3 * th2 - k.c) * a + (k.c - 2 * k.q2) * t.Wa - (2 * k.q3 * wa) * w;
+    const Vector3 e2 = (2 * k.q2) * t.Va + (2 * k.q3 * wv) * a +
+                       2 * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3);
+    const Vector3 H = (k.q3 * th2 - k.c) * t.Va - (k.q3 * t.t) * w - ((k.c - 2 * k.q2) * wv) * a +
+                      (k.q3 * wv) * t.Wa - (k.q3 * wa) * t.vw;
+    Matrix3 Dw = hat_plus(H, k.c * va - 2 * k.q3 * wv * wa);
     Dw.noalias() += e1 * v.transpose();
     Dw.noalias() += e2 * w.transpose();
-    Matrix3 Dv = hat_plus(Vector3(0.5 * a - k.c * t.Wa + k.q2 * t.WWa - (k.q2 * wa) * w), k.c * wa);
+    Matrix3 Dv = hat_plus(Vector3((0.5 - k.q2 * th2) * a - k.c * t.Wa), k.c * wa);
     Dv.noalias() += e1 * w.transpose();
     // G_m = 𝕁_v G = −Δt (αI + ½W + dW²)⁻¹ ∂_{x_ω}(J⁻ᵀm_v), the inverse of (2.5) as
     // (a₀ − a₂θ²)I + a₁W + a₂x_ωx_ωᵀ.
@@ -692,7 +700,8 @@ struct ElementMap<ExpMap> {
   /// At the x of the last log().
   Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
     ExpCoTangent ct;
-    return ct.evaluate(angular(x), linear(x), detail::so3_coefficients(theta2), d, lambda);
+    return ct.evaluate(angular(x), linear(x), detail::so3_coefficients(theta2), d,
+                       Vector3(angular(lambda)), Vector3(linear(lambda)));
   }
 };
 
