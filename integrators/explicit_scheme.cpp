@@ -326,7 +326,10 @@ struct ExpCoTangent {
                         ((k.c - 3 * k.q2) * wv) * Wa + (2 * k.q2 * theta2 - 0.5) * Va -
                         (k.q2 * wa) * vw;
     y = m_w - QTa;
-    return twist<double>(JinvT(y), a);
+    Vector6 f;
+    angular(f) = JinvT(y);
+    linear(f) = a;
+    return f;
   }
 };
 
@@ -479,10 +482,10 @@ class ReducedNode<ExpMap> {
     k_ = detail::so3_coefficients(theta2_);
     d_ = detail::so3_dinv_coefficient(theta2_);
     // (2.5) with γ = d.
-    const double g = alpha - d_ * theta2_, D = g * g + 0.25 * theta2_;
+    const double g = alpha - d_ * theta2_, inv_D = 1 / (g * g + 0.25 * theta2_);
     a0_ = 1 / alpha;
-    a1_ = -0.5 / D;
-    a2_ = (0.25 - d_ * g) / (alpha * D);
+    a1_ = -0.5 * inv_D;
+    a2_ = (0.25 - d_ * g) * inv_D * a0_;  // one division where three were
     const Vector3 pv = linear(p_), wp = xw_.cross(pv);
     mv_ = a0_ * pv + a1_ * wp + a2_ * xw_.cross(wp);
     const Vector3 v = mv_.cwiseProduct(linear(c_.inv_inertia));
@@ -535,9 +538,10 @@ class ReducedNode<ExpMap> {
     // (a₀ − a₂θ²)I + a₁W + a₂x_ωx_ωᵀ.
     Matrix3 Pinv = hat_plus(Vector3(a1_ * w), a0_ - a2_ * theta2_);
     Pinv.noalias() += a2_ * w * w.transpose();
-    const Matrix3 Gm = -dt * (Pinv * exp_dJinvT(w, d_, dk.d, mv_));
+    const Matrix3 Gm = -dt * Pinv.lazyProduct(exp_dJinvT(w, d_, dk.d, mv_));
     Matrix3 inner = -dt * Dw;
-    inner.noalias() -= dt * (Dv * (linear(c_.inv_inertia).asDiagonal() * Gm));
+    const Matrix3 G = linear(c_.inv_inertia).asDiagonal() * Gm;
+    inner.noalias() -= dt * Dv.lazyProduct(G);
     inner.diagonal() += angular(c_.inertia);
     if (c_.damping != 0)
       for (int j = 0; j < 3; ++j)
@@ -546,7 +550,7 @@ class ReducedNode<ExpMap> {
     Matrix3 JiT = hat_plus(Vector3(0.5 * w), 1 - d_ * theta2_);
     JiT.noalias() += d_ * w * w.transpose();
     Matrix3 J = dt * exp_dJinvT(w, d_, dk.d, t.y);
-    J.noalias() += JiT * inner;
+    J.noalias() += JiT.lazyProduct(inner);
     J.diagonal() += c_.damping * angular(c_.inertia);
     return J;
   }
@@ -695,7 +699,10 @@ struct ElementMap<ExpMap> {
     theta2 = w.squaredNorm();
     d = detail::so3_dinv_coefficient(theta2);
     const Vector3 wr = w.cross(h.r);
-    return twist<double>(w, Vector3(h.r - wr / 2 + d * w.cross(wr)));
+    Vector6 x;
+    angular(x) = w;
+    linear(x) = h.r - wr / 2 + d * w.cross(wr);
+    return x;
   }
   /// At the x of the last log().
   Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
