@@ -456,8 +456,10 @@ class ReducedNode<CayleyMap> {
   /// R = I + 2k(b^ + b^²), b^² = bbᵀ − |b|²I, translation 2(u + k(b×u + b×(b×u))).
   Se3 step() const {
     const double bb = b_.squaredNorm(), k = 1 / (1 + bb), k2 = 2 * k;
-    Matrix3 R = hat_plus(Vector3(k2 * b_), 1 - k2 * bb);
-    R.noalias() += (k2 * b_) * b_.transpose();
+    const Vector3 kb = k2 * b_;
+    Matrix3 R = hat_plus(kb, 1 - k2 * bb);
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) R(i, j) += kb[i] * b_[j];  // 2k bbᵀ
     const Vector3 bu = b_.cross(u_);
     return Se3(R, 2 * (u_ + k * (bu + b_.cross(bu))));
   }
@@ -684,9 +686,28 @@ struct ElementMap;
 
 template <>
 struct ElementMap<CayleyMap> {
-  Vector6 log(const Se3& h) { return CayleyMap::tau_inv<double>(h); }
-  Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
-    return CayleyMap::dtau_inv_transpose_times<double>(x, lambda);
+  Vector3 b, u;  ///< ½x_ω, ½x_v of the last log()
+  /// CayleyMap::tau_inv in b = ½x_ω = vee(R − Rᵀ)/(1 + tr R): x = (2b, r − b×r).
+  Vector6 log(const Se3& h) {
+    const Matrix3& R = h.R;
+    const double s = 1 / (1 + R.trace());
+    b = Vector3(s * (R(2, 1) - R(1, 2)), s * (R(0, 2) - R(2, 0)), s * (R(1, 0) - R(0, 1)));
+    const Vector3 v = h.r - b.cross(h.r);
+    u = 0.5 * v;
+    Vector6 x;
+    angular(x) = 2 * b;
+    linear(x) = v;
+    return x;
+  }
+  /// dcay⁻¹_xᵀλ at the x of the last log(), as in the node solve:
+  /// (λ_ω + b×λ_ω + b(b·λ_ω) + u×f_v, f_v), f_v = λ_v + b×λ_v.
+  Vector6 co_tangent(const Vector6&, const Vector6& lambda) const {
+    const Vector3 lw = angular(lambda), lv = linear(lambda);
+    const Vector3 fv = lv + b.cross(lv);
+    Vector6 f;
+    angular(f) = lw + b.cross(lw) + b.dot(lw) * b + u.cross(fv);
+    linear(f) = fv;
+    return f;
   }
 };
 
