@@ -269,10 +269,16 @@ Vector3 solve3(const Matrix3& A, const Vector3& b) {
 
 /// s I + h^ (every derivative below is this plus outer products).
 inline Matrix3 hat_plus(const Vector3& h, double s) {
-  Matrix3 m;
-  m << s, -h.z(), h.y(),  //
-      h.z(), s, -h.x(),   //
-      -h.y(), h.x(), s;
+  Matrix3 m;  // entry by entry (the comma initializer does not inline well)
+  m(0, 0) = s;
+  m(1, 0) = h.z();
+  m(2, 0) = -h.y();
+  m(0, 1) = -h.z();
+  m(1, 1) = s;
+  m(2, 1) = h.x();
+  m(0, 2) = h.y();
+  m(1, 2) = -h.x();
+  m(2, 2) = s;
   return m;
 }
 
@@ -285,38 +291,45 @@ struct NodeConstants {
 };
 
 /// Cross-product form of dexp⁻¹_xᵀm (ExpMap::dtau_inv_transpose_times) from
-/// precomputed coefficients, keeping the vectors the Jacobian (2.8) reuses.
-/// W = x_ω^, V = x_v^; every W² is applied as W²z = x_ω(x_ω·z) − θ²z, which
-/// leaves six cross products for Qᵀa instead of ten:
+/// precomputed coefficients, keeping what the Jacobian (2.8) reuses. W = x_ω^,
+/// V = x_v^; with x×(y×z) = y(x·z) − z(x·y) and W²z = x_ω(x_ω·z) − θ²z every
+/// chain of Qᵀa is a combination of a, x_ω, x_v, Wa, Va and x_v×x_ω, with
+/// wa = x_ω·a, va = x_v·a, wv = x_ω·x_v, t = x_ω·(Va):
 /// <pre>
-///   Qᵀa = −½Va + c(VWa + WVa − WVWa) + q₂(3WVWa − VWWa − WWVa) + q₃(W²VWa + WVW²a),
-///   VW²a = (x_ω·a) x_v×x_ω − θ²Va,  WVW²a = (x_ω·a)(θ²x_v − (x_ω·x_v)x_ω) − θ²WVa,
-///   J⁻ᵀu = u + ½x_ω×u + d W²u
+///   Qᵀa = −½Va + c S₁ + q₂ S₂ + q₃ S₃,   J⁻ᵀu = u + ½x_ω×u + d W²u
+///   S₁ = VWa + WVa − WVWa    = va x_ω + wa x_v − 2wv a + wv Wa
+///   S₂ = 3WVWa − VWWa − WWVa = 2θ² Va − 3wv Wa − wa x_v×x_ω − t x_ω
+///   S₃ = WWVWa + WVWWa       = 2wv(θ²a − wa x_ω)
 /// </pre>
+/// (WVWa = −wv Wa: x_ω·(x_ω×a) = 0). Three cross products instead of ten.
 struct ExpCoTangent {
-  Vector3 a, Wa, Va, VWa, WVa, WWa, WVWa, VWWa, WWVa, WWVWa, WVWWa, y;
+  Vector3 a, Wa, Va, vw, y;  ///< vw = x_v×x_ω
+  double wa = 0, va = 0, wv = 0, t = 0;
 
   Vector6 evaluate(const Vector3& w, const Vector3& v, const detail::So3Coefficients<double>& k,
-                   double d, const Vector6& m) {
+                   double d, const Vector3& m_w, const Vector3& m_v) {
     const double theta2 = w.squaredNorm();
-    auto WW = [&](const Vector3& z) -> Vector3 { return w.dot(z) * w - theta2 * z; };
-    auto JinvT = [&](const Vector3& u) -> Vector3 { return u + w.cross(u) / 2 + d * WW(u); };
-    a = JinvT(Vector3(linear(m)));
+    auto JinvT = [&](const Vector3& u) -> Vector3 {
+      return u + w.cross(u) / 2 + d * (w.dot(u) * w - theta2 * u);
+    };
+    a = JinvT(m_v);
     Wa = w.cross(a);
     Va = v.cross(a);
-    VWa = v.cross(Wa);
-    WVa = w.cross(Va);
-    WWa = WW(a);
-    WVWa = w.cross(VWa);
-    const double wa = w.dot(a);
-    VWWa = wa * v.cross(w) - theta2 * Va;
-    WWVa = WW(Va);
-    WWVWa = WW(VWa);
-    WVWWa = wa * (theta2 * v - w.dot(v) * w) - theta2 * WVa;  // x_ω×(x_v×x_ω) = θ²x_v − (x_ω·x_v)x_ω
-    const Vector3 QTa = -Va / 2 + k.c * (VWa + WVa - WVWa) + k.q2 * (3 * WVWa - VWWa - WWVa) +
-                        k.q3 * (WWVWa + WVWWa);
-    y = angular(m) - QTa;
-    return twist<double>(JinvT(y), a);
+    vw = v.cross(w);
+    wa = w.dot(a);
+    va = v.dot(a);
+    wv = w.dot(v);
+    t = w.dot(Va);
+    // Qᵀa collected on a, x_ω, x_v, Wa, Va, x_v×x_ω.
+    const Vector3 QTa = (2 * wv * (k.q3 * theta2 - k.c)) * a +
+                        (k.c * va - k.q2 * t - 2 * k.q3 * wv * wa) * w + (k.c * wa) * v +
+                        ((k.c - 3 * k.q2) * wv) * Wa + (2 * k.q2 * theta2 - 0.5) * Va -
+                        (k.q2 * wa) * vw;
+    y = m_w - QTa;
+    Vector6 f;
+    angular(f) = JinvT(y);
+    linear(f) = a;
+    return f;
   }
 };
 
@@ -352,66 +365,109 @@ class ReducedNode<CayleyMap> {
  public:
   ReducedNode(const Vector6& p, const NodeConstants& c) : p_(p), c_(c) {}
 
+  /// With b = ½x_ω, u = ½x_v (halving is exact): (2.5) with γ = 0 gives
+  /// m_v = C⁻¹p_v, then dcay⁻¹_xᵀm = (m_ω + b×m_ω + b(b·m_ω) + u×f_v, f_v),
+  /// f_v = m_v + b×m_v (CayleyMap::dtau_inv_transpose_times in b, u, its
+  /// two u terms in one).
   double evaluate(const Vector3& w, Vector3* r) {
-    const double alpha = 1 + c_.damping;
-    b_ = (0.5 * c_.dt) * w;
-    kappa_ = 1 / (alpha * (alpha * alpha + b_.squaredNorm()));
+    const double alpha = 1 + c_.damping, h = 0.5 * c_.dt;
     const Vector3 pv = linear(p_);
+    b_ = h * w;
+    kappa_ = 1 / (alpha * (alpha * alpha + b_.squaredNorm()));
     // (2.5) with γ = 0: m_v = C⁻¹p_v, C = αI + b^.
     mv_ = kappa_ * (alpha * alpha * pv - alpha * b_.cross(pv) + b_.dot(pv) * b_);
-    xi_ << w, mv_.cwiseProduct(linear(c_.inv_inertia));
-    const Vector6 m = c_.inertia.cwiseProduct(xi_);
-    mw_ = angular(m);
-    momentum_ = CayleyMap::dtau_inv_transpose_times<double>(Vector6(c_.dt * xi_), m);
-    const Vector6 res = momentum_ + c_.damping * m - p_;
-    *r = angular(res);
-    return res.cwiseAbs2().dot(c_.inv_inertia);
+    const Vector3 v = mv_.cwiseProduct(linear(c_.inv_inertia));
+    u_ = h * v;
+    mw_ = angular(c_.inertia).cwiseProduct(w);
+    bxmv_ = b_.cross(mv_);
+    const Vector3 fv = mv_ + bxmv_;
+    const Vector3 fw = mw_ + b_.cross(mw_) + b_.dot(mw_) * b_ + u_.cross(fv);
+    angular(xi_) = w;
+    linear(xi_) = v;
+    angular(momentum_) = fw;
+    linear(momentum_) = fv;
+    // Residual F − p, F = f + ĉ𝕁ξ (2.4).
+    const Vector3 rw = fw + c_.damping * mw_ - angular(p_);
+    const Vector3 rv = fv + c_.damping * mv_ - pv;
+    *r = rw;
+    return rw.cwiseAbs2().dot(angular(c_.inv_inertia)) +
+           rv.cwiseAbs2().dot(linear(c_.inv_inertia));
   }
 
-  /// (2.7).
+  /// (2.7), entry by entry: b^𝕁_ω − h m_ω^ + Δt b m_ωᵀ + (α𝕁_ω + h(b·m_ω))I − h²κ L K with
+  /// K = κ⁻¹C⁻¹m_v^ = α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ  (b^m_v^ = m_v bᵀ − (b·m_v)I)
+  /// and L = q^𝕁_v⁻¹ + ĉv^, q = p_v − ĉm_v; b×m_v is the evaluation's.
   Matrix3 jacobian() const {
-    const double h = 0.5 * c_.dt, alpha = 1 + c_.damping;
-    const Vector3 Iw = angular(c_.inertia);
-    // b^𝕁_ω − h m_ω^ (column j of b^𝕁_ω: 𝕁_j b×e_j).
-    Matrix3 J = hat_plus(Vector3(-h * mw_), 0);
-    J.col(0) += Iw[0] * Vector3(0, b_.z(), -b_.y());
-    J.col(1) += Iw[1] * Vector3(-b_.z(), 0, b_.x());
-    J.col(2) += Iw[2] * Vector3(b_.y(), -b_.x(), 0);
-    J.noalias() += c_.dt * b_ * mw_.transpose();
-    J.diagonal() += alpha * Iw + Vector3::Constant(h * b_.dot(mw_));
-    // C⁻¹m_v^ = κ[α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ]   (b^m_v^ = m_v bᵀ − (b·m_v)I)
-    Matrix3 K = hat_plus(Vector3(alpha * alpha * mv_), alpha * b_.dot(mv_));
-    K.noalias() -= alpha * mv_ * b_.transpose();
-    K.noalias() += b_ * b_.cross(mv_).transpose();
+    const double h = 0.5 * c_.dt, alpha = 1 + c_.damping, dt = c_.dt;
+    const double* I = c_.inertia.data();
+    const double* Ii = c_.inv_inertia.data();
+    const Vector3& b = b_;
+    const Vector3& mw = mw_;
+    const double hb = h * b.dot(mw);
+    const double m0 = h * mw[0], m1 = h * mw[1], m2 = h * mw[2];
+    Matrix3 J;
+    J(0, 0) = alpha * I[0] + hb + dt * b[0] * mw[0];
+    J(1, 0) = I[0] * b[2] - m2 + dt * b[1] * mw[0];
+    J(2, 0) = -I[0] * b[1] + m1 + dt * b[2] * mw[0];
+    J(0, 1) = -I[1] * b[2] + m2 + dt * b[0] * mw[1];
+    J(1, 1) = alpha * I[1] + hb + dt * b[1] * mw[1];
+    J(2, 1) = I[1] * b[0] - m0 + dt * b[2] * mw[1];
+    J(0, 2) = I[2] * b[1] - m1 + dt * b[0] * mw[2];
+    J(1, 2) = -I[2] * b[0] + m0 + dt * b[1] * mw[2];
+    J(2, 2) = alpha * I[2] + hb + dt * b[2] * mw[2];
+    const double a2 = alpha * alpha, s = alpha * b.dot(mv_);
+    const Vector3 n = a2 * mv_, am = alpha * mv_;
+    Matrix3 K;
+    K(0, 0) = s - am[0] * b[0] + b[0] * bxmv_[0];
+    K(1, 0) = n[2] - am[1] * b[0] + b[1] * bxmv_[0];
+    K(2, 0) = -n[1] - am[2] * b[0] + b[2] * bxmv_[0];
+    K(0, 1) = -n[2] - am[0] * b[1] + b[0] * bxmv_[1];
+    K(1, 1) = s - am[1] * b[1] + b[1] * bxmv_[1];
+    K(2, 1) = n[0] - am[2] * b[1] + b[2] * bxmv_[1];
+    K(0, 2) = n[1] - am[0] * b[2] + b[0] * bxmv_[2];
+    K(1, 2) = -n[0] - am[1] * b[2] + b[1] * bxmv_[2];
+    K(2, 2) = s - am[2] * b[2] + b[2] * bxmv_[2];
     const Vector3 q = linear(p_) - c_.damping * mv_;
-    const Vector3 Iv_inv = linear(c_.inv_inertia);
-    Matrix3 L;  // q^𝕁_v⁻¹ + ĉv^ (column j of q^𝕁_v⁻¹: q×e_j/𝕁_j)
-    L.col(0) = Iv_inv[0] * Vector3(0, q.z(), -q.y());
-    L.col(1) = Iv_inv[1] * Vector3(-q.z(), 0, q.x());
-    L.col(2) = Iv_inv[2] * Vector3(q.y(), -q.x(), 0);
-    if (c_.damping != 0) L += hat_plus(Vector3(c_.damping * linear(xi_)), 0);
-    J.noalias() -= (h * h * kappa_) * (L * K);
+    Matrix3 L;  // q^𝕁_v⁻¹ (column j: q×e_j/𝕁_j) + ĉv^
+    L.diagonal().setZero();
+    L(1, 0) = q[2] * Ii[3];
+    L(2, 0) = -q[1] * Ii[3];
+    L(0, 1) = -q[2] * Ii[4];
+    L(2, 1) = q[0] * Ii[4];
+    L(0, 2) = q[1] * Ii[5];
+    L(1, 2) = -q[0] * Ii[5];
+    if (c_.damping != 0) {
+      const Vector3 cv = c_.damping * linear(xi_);
+      L(1, 0) += cv[2];
+      L(2, 0) -= cv[1];
+      L(0, 1) -= cv[2];
+      L(2, 1) += cv[0];
+      L(0, 2) += cv[1];
+      L(1, 2) -= cv[0];
+    }
+    J.noalias() -= (h * h * kappa_) * L.lazyProduct(K);
     return J;
   }
 
   const Vector6& xi() const { return xi_; }
   const Vector6& momentum() const { return momentum_; }
 
-  /// cay(x) = (I + k(X + ½X²), (I − X/2)⁻¹x_v), k = 4/(4 + θ²), X² = x_ωx_ωᵀ − θ²I.
+  /// cay(x) = (I + k(X + ½X²), (I − X/2)⁻¹x_v) with X = 2b^, k = 1/(1 + |b|²):
+  /// R = I + 2k(b^ + b^²), b^² = bbᵀ − |b|²I, translation 2(u + k(b×u + b×(b×u))).
   Se3 step() const {
-    const Vector6 x = c_.dt * xi_;
-    const Vector3 w = angular(x), v = linear(x);
-    const double theta2 = w.squaredNorm(), k = 4 / (4 + theta2);
-    Matrix3 R = hat_plus(Vector3(k * w), 1 - 0.5 * k * theta2);
-    R.noalias() += (0.5 * k) * w * w.transpose();
-    const Vector3 wv = w.cross(v);
-    return Se3(R, v + (k / 4) * (2 * wv + w.cross(wv)));
+    const double bb = b_.squaredNorm(), k = 1 / (1 + bb), k2 = 2 * k;
+    const Vector3 kb = k2 * b_;
+    Matrix3 R = hat_plus(kb, 1 - k2 * bb);
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) R(i, j) += kb[i] * b_[j];  // 2k bbᵀ
+    const Vector3 bu = b_.cross(u_);
+    return Se3(R, 2 * (u_ + k * (bu + b_.cross(bu))));
   }
 
  private:
   Vector6 p_;
   const NodeConstants& c_;
-  Vector3 b_, mv_, mw_;
+  Vector3 b_, u_, mv_, mw_, bxmv_;
   double kappa_ = 0;
   Vector6 xi_, momentum_;
 };
@@ -428,61 +484,66 @@ class ReducedNode<ExpMap> {
     k_ = detail::so3_coefficients(theta2_);
     d_ = detail::so3_dinv_coefficient(theta2_);
     // (2.5) with γ = d.
-    const double g = alpha - d_ * theta2_, D = g * g + 0.25 * theta2_;
+    const double g = alpha - d_ * theta2_, inv_D = 1 / (g * g + 0.25 * theta2_);
     a0_ = 1 / alpha;
-    a1_ = -0.5 / D;
-    a2_ = (0.25 - d_ * g) / (alpha * D);
+    a1_ = -0.5 * inv_D;
+    a2_ = (0.25 - d_ * g) * inv_D * a0_;  // one division where three were
     const Vector3 pv = linear(p_), wp = xw_.cross(pv);
     mv_ = a0_ * pv + a1_ * wp + a2_ * xw_.cross(wp);
-    xi_ << w, mv_.cwiseProduct(linear(c_.inv_inertia));
-    xv_ = c_.dt * linear(xi_);
-    const Vector6 m = c_.inertia.cwiseProduct(xi_);
-    momentum_ = ct_.evaluate(xw_, xv_, k_, d_, m);
-    const Vector6 res = momentum_ + c_.damping * m - p_;
-    *r = angular(res);
-    return res.cwiseAbs2().dot(c_.inv_inertia);
+    const Vector3 v = mv_.cwiseProduct(linear(c_.inv_inertia));
+    angular(xi_) = w;
+    linear(xi_) = v;
+    xv_ = c_.dt * v;
+    const Vector3 mw = angular(c_.inertia).cwiseProduct(w);
+    momentum_ = ct_.evaluate(xw_, xv_, k_, d_, mw, mv_);
+    // Residual F − p, F = f + ĉ𝕁ξ (2.4).
+    const Vector3 rw = angular(momentum_) + c_.damping * mw - angular(p_);
+    const Vector3 rv = linear(momentum_) + c_.damping * mv_ - pv;
+    *r = rw;
+    return rw.cwiseAbs2().dot(angular(c_.inv_inertia)) +
+           rv.cwiseAbs2().dot(linear(c_.inv_inertia));
   }
 
-  /// (2.8). With q = a (the kept J⁻ᵀm_v), va = x_v·a, wa = x_ω·a, t = x_v·(W a):
+  /// (2.8). In the terms of ExpCoTangent (a the kept J⁻ᵀm_v, wa, va, wv, t):
   /// <pre>
-  ///   D_ω = H^ + σI + e₁x_vᵀ + e₂x_ωᵀ,   D_v = (½a − c Wa + q₂WWa − q₂ wa x_ω)^ + c wa I + e₁x_ωᵀ
-  ///   e₁ = −c a + (c − 2q₂)Wa − 2q₃WWa,   s = −(c − 3q₂)va + q₃t,
-  ///   h  = q₂Va − q₃VWa + q₃ va x_ω + q₃ wa x_v,   σ = c va − q₂t − x_ω·h,
-  ///   e₂ = q₂Va − q₃WVa + h + 2(c'S₁ + q₂'S₂ + q₃'S₃),
-  ///   H  = −c Va + (c − 3q₂)VWa + q₂WVa − q₂ wa x_v − q₃(WVWa + VWWa) + s x_ω
+  ///   D_ω = H^ + σI + e₁x_vᵀ + e₂x_ωᵀ,   D_v = ((½ − q₂θ²)a − c Wa)^ + c wa I + e₁x_ωᵀ
+  ///   e₁ = (2q₃θ² − c)a + (c − 2q₂)Wa − 2q₃ wa x_ω,   σ = c va − 2q₃ wv wa,
+  ///   e₂ = 2q₂Va + 2q₃ wv a + 2(c'S₁ + q₂'S₂ + q₃'S₃),
+  ///   H  = (q₃θ² − c)Va − q₃t x_ω − (c − 2q₂)wv a + q₃wv Wa − q₃wa x_v×x_ω
   /// </pre>
-  /// (S₁, S₂, S₃ the cross-product groups of Qᵀa, as in exp_momentum).
+  /// (the chain rule of exp_momentum's ∂_x(Qᵀa) with every chain reduced as in
+  /// ExpCoTangent).
   Matrix3 jacobian() const {
     const Vector3& w = xw_;
     const Vector3& v = xv_;
-    const double dt = c_.dt;
+    const double dt = c_.dt, th2 = theta2_;
     const auto& k = k_;
     const auto dk = detail::so3_coefficient_derivatives(theta2_, k);
     const ExpCoTangent& t = ct_;
     const Vector3& a = t.a;
-    const double va = v.dot(a), wa = w.dot(a), tv = v.dot(t.Wa);
-    const Vector3 S1 = t.VWa + t.WVa - t.WVWa;
-    const Vector3 S2 = 3 * t.WVWa - t.VWWa - t.WWVa;
-    const Vector3 S3 = t.WWVWa + t.WVWWa;
-    const double s = -(k.c - 3 * k.q2) * va + k.q3 * tv;
-    const Vector3 h = k.q2 * t.Va - k.q3 * t.VWa + (k.q3 * va) * w + (k.q3 * wa) * v;
-    const Vector3 e1 = -k.c * a + (k.c - 2 * k.q2) * t.Wa - 2 * k.q3 * t.WWa;
-    const Vector3 e2 =
-        k.q2 * t.Va - k.q3 * t.WVa + h + 2 * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3);
-    const Vector3 H = -k.c * t.Va + (k.c - 3 * k.q2) * t.VWa + k.q2 * t.WVa - (k.q2 * wa) * v -
-                      k.q3 * (t.WVWa + t.VWWa) + s * w;
-    Matrix3 Dw = hat_plus(H, k.c * va - k.q2 * tv - w.dot(h));
+    const double wa = t.wa, va = t.va, wv = t.wv;
+    const Vector3 S1 = va * w + wa * v - (2 * wv) * a + wv * t.Wa;
+    const Vector3 S2 = (2 * th2) * t.Va - (3 * wv) * t.Wa - wa * t.vw - t.t * w;
+    const Vector3 S3 = (2 * wv) * (th2 * a - wa * w);
+    const Vector3 e1 =
+        (2 * k.q3 * th2 - k.c) * a + (k.c - 2 * k.q2) * t.Wa - (2 * k.q3 * wa) * w;
+    const Vector3 e2 = (2 * k.q2) * t.Va + (2 * k.q3 * wv) * a +
+                       2 * (dk.c * S1 + dk.q2 * S2 + dk.q3 * S3);
+    const Vector3 H = (k.q3 * th2 - k.c) * t.Va - (k.q3 * t.t) * w - ((k.c - 2 * k.q2) * wv) * a +
+                      (k.q3 * wv) * t.Wa - (k.q3 * wa) * t.vw;
+    Matrix3 Dw = hat_plus(H, k.c * va - 2 * k.q3 * wv * wa);
     Dw.noalias() += e1 * v.transpose();
     Dw.noalias() += e2 * w.transpose();
-    Matrix3 Dv = hat_plus(Vector3(0.5 * a - k.c * t.Wa + k.q2 * t.WWa - (k.q2 * wa) * w), k.c * wa);
+    Matrix3 Dv = hat_plus(Vector3((0.5 - k.q2 * th2) * a - k.c * t.Wa), k.c * wa);
     Dv.noalias() += e1 * w.transpose();
     // G_m = 𝕁_v G = −Δt (αI + ½W + dW²)⁻¹ ∂_{x_ω}(J⁻ᵀm_v), the inverse of (2.5) as
     // (a₀ − a₂θ²)I + a₁W + a₂x_ωx_ωᵀ.
     Matrix3 Pinv = hat_plus(Vector3(a1_ * w), a0_ - a2_ * theta2_);
     Pinv.noalias() += a2_ * w * w.transpose();
-    const Matrix3 Gm = -dt * (Pinv * exp_dJinvT(w, d_, dk.d, mv_));
+    const Matrix3 Gm = -dt * Pinv.lazyProduct(exp_dJinvT(w, d_, dk.d, mv_));
     Matrix3 inner = -dt * Dw;
-    inner.noalias() -= dt * (Dv * (linear(c_.inv_inertia).asDiagonal() * Gm));
+    const Matrix3 G = linear(c_.inv_inertia).asDiagonal() * Gm;
+    inner.noalias() -= dt * Dv.lazyProduct(G);
     inner.diagonal() += angular(c_.inertia);
     if (c_.damping != 0)
       for (int j = 0; j < 3; ++j)
@@ -491,7 +552,7 @@ class ReducedNode<ExpMap> {
     Matrix3 JiT = hat_plus(Vector3(0.5 * w), 1 - d_ * theta2_);
     JiT.noalias() += d_ * w * w.transpose();
     Matrix3 J = dt * exp_dJinvT(w, d_, dk.d, t.y);
-    J.noalias() += JiT * inner;
+    J.noalias() += JiT.lazyProduct(inner);
     J.diagonal() += c_.damping * angular(c_.inertia);
     return J;
   }
@@ -625,9 +686,28 @@ struct ElementMap;
 
 template <>
 struct ElementMap<CayleyMap> {
-  Vector6 log(const Se3& h) { return CayleyMap::tau_inv<double>(h); }
-  Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
-    return CayleyMap::dtau_inv_transpose_times<double>(x, lambda);
+  Vector3 b, u;  ///< ½x_ω, ½x_v of the last log()
+  /// CayleyMap::tau_inv in b = ½x_ω = vee(R − Rᵀ)/(1 + tr R): x = (2b, r − b×r).
+  Vector6 log(const Se3& h) {
+    const Matrix3& R = h.R;
+    const double s = 1 / (1 + R.trace());
+    b = Vector3(s * (R(2, 1) - R(1, 2)), s * (R(0, 2) - R(2, 0)), s * (R(1, 0) - R(0, 1)));
+    const Vector3 v = h.r - b.cross(h.r);
+    u = 0.5 * v;
+    Vector6 x;
+    angular(x) = 2 * b;
+    linear(x) = v;
+    return x;
+  }
+  /// dcay⁻¹_xᵀλ at the x of the last log(), as in the node solve:
+  /// (λ_ω + b×λ_ω + b(b·λ_ω) + u×f_v, f_v), f_v = λ_v + b×λ_v.
+  Vector6 co_tangent(const Vector6&, const Vector6& lambda) const {
+    const Vector3 lw = angular(lambda), lv = linear(lambda);
+    const Vector3 fv = lv + b.cross(lv);
+    Vector6 f;
+    angular(f) = lw + b.cross(lw) + b.dot(lw) * b + u.cross(fv);
+    linear(f) = fv;
+    return f;
   }
 };
 
@@ -640,12 +720,16 @@ struct ElementMap<ExpMap> {
     theta2 = w.squaredNorm();
     d = detail::so3_dinv_coefficient(theta2);
     const Vector3 wr = w.cross(h.r);
-    return twist<double>(w, Vector3(h.r - wr / 2 + d * w.cross(wr)));
+    Vector6 x;
+    angular(x) = w;
+    linear(x) = h.r - wr / 2 + d * w.cross(wr);
+    return x;
   }
   /// At the x of the last log().
   Vector6 co_tangent(const Vector6& x, const Vector6& lambda) const {
     ExpCoTangent ct;
-    return ct.evaluate(angular(x), linear(x), detail::so3_coefficients(theta2), d, lambda);
+    return ct.evaluate(angular(x), linear(x), detail::so3_coefficients(theta2), d,
+                       Vector3(angular(lambda)), Vector3(linear(lambda)));
   }
 };
 
