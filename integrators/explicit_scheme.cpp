@@ -815,7 +815,7 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   for (int e = 0; e < d.elements(); ++e) inv_length_[e] = 1 / d.element_length(e);
   // Damping constants of (2.3), (2.4).
   const Damping& damping = d.model().damping;
-  kelvin_voigt_ = !damping.kelvin_voigt.isZero();
+  kelvin_voigt_ = (damping.kelvin_voigt.array() != 0.0).any();  // isZero() would drop τ < 1e-12 s
   viscous_ = damping.kelvin_voigt.cwiseProduct(d.stiffness()) / dt;
   half_c_dt_ = 0.5 * damping.mass_proportional * dt;
   if (kelvin_voigt_) {

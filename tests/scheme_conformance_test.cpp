@@ -602,6 +602,25 @@ TEST_P(SchemeConformance, SmallDampingIsALinearPerturbation) {
   EXPECT_NEAR(d1 / d2, 10, 0.03);
 }
 
+// Retardation times far below a second still damp: D is linear in τ down to
+// τ = 1e-14 s (a fuzzy "is zero" test on the times would switch them off).
+TEST_P(SchemeConformance, TinyRetardationTimesStillDissipate) {
+  auto beam = random_curved_beam(5, 6, 1.0);
+  auto dissipated_with = [&](double tau) {
+    BeamModel m = beam.model;
+    m.damping = damping_of(tau, 0);
+    const double dt = any_dt(1e-3);
+    auto integrator = make_integrator(m, beam.initial, options(dt));
+    for (int j = 0; j < 100; ++j) integrator->step();
+    return integrator->diagnostics().dissipated;
+  };
+  const double d13 = dissipated_with(1e-13), d14 = dissipated_with(1e-14);
+  std::cout << "[ tiny tau ] " << label() << ": D(1e-13) " << d13 << ", D(1e-13)/D(1e-14) "
+            << d13 / d14 << "\n";
+  EXPECT_GT(d14, 0);
+  EXPECT_NEAR(d13 / d14, 10, 1e-3);
+}
+
 // ================================================================ (f) loads' work
 
 // Dead loads change the momentum by their impulse exactly (the stresses
