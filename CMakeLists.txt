@@ -102,6 +102,41 @@ if(LIEBEAM_BUILD_CLI)
   install(TARGETS liebeam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 
+# ---------------------------------------------------------------- Python module
+# `import liebeam` (python/): pybind11-dev and python3-dev, for Debian's
+# python3 (/usr/bin/python3, whose python3-numpy and python3-pytest the
+# tests use). Built when pybind11 is found; LIEBEAM_BUILD_PYTHON=OFF skips it.
+option(LIEBEAM_BUILD_PYTHON "Build the Python module (needs pybind11)" ON)
+if(LIEBEAM_BUILD_PYTHON)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)  # not a python3 earlier on PATH (pyenv, venv)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG QUIET)
+  if(pybind11_FOUND)
+    # NO_EXTRAS: no link-time optimisation (its serial-LTRANS note is not a
+    # warning we keep) and no stripping.
+    pybind11_add_module(liebeam_python NO_EXTRAS ${PROJECT_SOURCE_DIR}/python/liebeam_module.cpp)
+    set_target_properties(liebeam_python PROPERTIES OUTPUT_NAME liebeam
+      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+    target_link_libraries(liebeam_python PRIVATE liebeam::liebeam)
+    target_compile_options(liebeam_python PRIVATE ${LIEBEAM_WARNINGS})
+    set(LIEBEAM_PYTHON_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages)
+    install(TARGETS liebeam_python LIBRARY DESTINATION ${LIEBEAM_PYTHON_DIR})
+    message(STATUS "liebeam: Python module for ${Python_EXECUTABLE} (import from ${PROJECT_BINARY_DIR}/python)")
+    if(LIEBEAM_BUILD_TESTS)
+      enable_testing()
+      # pytest (Debian python3-pytest) on python/tests against the module of this build.
+      add_test(NAME python.bindings
+               COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+      set_tests_properties(python.bindings PROPERTIES LABELS "unit;python"
+        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;LIEBEAM_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg;TMPDIR=${PROJECT_BINARY_DIR}")
+    endif()
+  else()
+    message(STATUS "liebeam: no pybind11 (Debian pybind11-dev): the Python module is not built")
+  endif()
+endif()
+
 # ---------------------------------------------------------------- install + package config
 include(CMakePackageConfigHelpers)
 install(TARGETS liebeam EXPORT liebeamTargets

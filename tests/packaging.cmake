@@ -16,6 +16,7 @@ add_test(NAME packaging
     -DCONFIG=${_liebeam_pkg_config}
     "-DGENERATOR=${CMAKE_GENERATOR}"
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+    "-DPYTHON=$<$<TARGET_EXISTS:liebeam_python>:${Python_EXECUTABLE}>"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/scripts/packaging_check.cmake)
 # COST: start it early in a parallel run (it takes ~30 s, mostly compiling).
 set_tests_properties(packaging PROPERTIES LABELS packaging TIMEOUT 900 COST 1000)

@@ -122,6 +122,18 @@ std::string config_reference();
 /// what the builders refuse.
 NonlinearString make_nonlinear_string(const SimulationConfig& cfg);
 ModalBasis modal_basis(const SimulationConfig& cfg);
+/// The `count` lowest modes (all when ≤ 0) of the config's model about its
+/// static equilibrium (solve_static from the initial poses with [static]'s
+/// options and integrator.map; a [string]'s is eq. 19 exactly), as
+/// `liebeam modes` computes them. Throws std::invalid_argument for a model
+/// that cannot be linearised (loads, driven ends: names them), ModesFailure
+/// when there is no equilibrium or it is unstable.
+ModesResult config_modes(const SimulationConfig& cfg, int count);
+/// No equilibrium to linearise about, or an unstable one (config_modes).
+class ModesFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 /// Built-in example configs (TOML text), runnable as printed.
 std::vector<std::string> example_names();

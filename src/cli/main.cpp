@@ -391,24 +391,14 @@ int modes(const SimulateArgs& args, int count) {
   if (const int rc = read_config(args, kDefaultModesExample, liebeam::ConfigUse::kStatic, &cfg, &source))
     return rc;
   const liebeam::RetractionKind map = cfg.integrator.map;
-  liebeam::StaticResult eq;
   liebeam::ModesResult result;
   try {
-    if (!cfg.model.loads.empty() || cfg.model.start_motion || cfg.model.end_motion)
-      liebeam::linearise(cfg.model, map, cfg.model.reference.poses);  // throws: says why
-    liebeam::StaticOptions so = cfg.statics;
-    so.map = map;
-    eq = liebeam::solve_static(cfg.model, so, cfg.initial.poses);
-    if (!eq.converged)
-      return error("no static equilibrium to linearise about: " + eq.message, kExitSolverFailure);
-    result = liebeam::compute_modes(cfg.model, map, eq.poses, count);
+    result = liebeam::config_modes(cfg, count);
+  } catch (const liebeam::ModesFailure& e) {
+    return error(e.what(), kExitSolverFailure);
   } catch (const std::invalid_argument& e) {
     return error(source + ": " + e.what(), kExitBadInput);
   }
-  if (result.unstable_modes > 0)
-    return error("the equilibrium is unstable: " + std::to_string(result.unstable_modes) +
-                     " negative stiffness eigenvalue(s)",
-                 kExitSolverFailure);
   std::optional<liebeam::StringClosedForms> cf;
   if (cfg.string)
     cf = liebeam::StringClosedForms{cfg.model.properties, cfg.string->stretch,

@@ -6,9 +6,10 @@
 #   3. configure + build tests/consumer with CMAKE_PREFIX_PATH=WORK_DIR/prefix
 #      (find_package(liebeam REQUIRED), link liebeam::liebeam)
 #   4. run the consumer; it checks momentum conservation on a free beam
+#   5. with PYTHON: import the installed Python module and step a beam
 #
 # Inputs (-D): LIEBEAM_BUILD_DIR, LIEBEAM_SOURCE_DIR, WORK_DIR, CONFIG,
-# GENERATOR, CXX_COMPILER.
+# GENERATOR, CXX_COMPILER, PYTHON (empty: no Python module).
 cmake_minimum_required(VERSION 3.25)
 
 foreach(var LIEBEAM_BUILD_DIR LIEBEAM_SOURCE_DIR WORK_DIR)
@@ -97,3 +98,18 @@ find_program(consumer NAMES liebeam_consumer
   PATHS ${consumer_build} ${consumer_build}/${CONFIG} NO_DEFAULT_PATH REQUIRED)
 run_step("run ${consumer}" ${consumer})
 message(STATUS "packaging: consumer says: ${step_output}")
+
+# 5. the Python module from the prefix (when this build made one): PYTHON is
+#    the interpreter it was built for. (No ';' in the code: CMake would split
+#    the argument there.)
+if(PYTHON)
+  file(GLOB python_module ${prefix}/lib*/python3/dist-packages/liebeam*.so)
+  if(NOT python_module)
+    message(FATAL_ERROR "packaging: the Python module is not under ${prefix}/lib*/python3/dist-packages")
+  endif()
+  get_filename_component(python_dir "${python_module}" DIRECTORY)
+  run_step("import liebeam from ${python_dir}"
+    ${CMAKE_COMMAND} -E env PYTHONPATH=${python_dir} ${PYTHON} -c
+    "import liebeam\ni = liebeam.make_integrator(liebeam.load_config(liebeam.example('flying-beam')))\ni.step(10)\nprint('python:', liebeam.__file__, i.steps, 'steps')")
+  message(STATUS "packaging: ${step_output}")
+endif()
