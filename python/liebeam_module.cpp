@@ -113,9 +113,12 @@ Config load_config(const std::string& path_or_text, const std::optional<py::dict
   if (!is_text || fs::is_regular_file(path_or_text, ec)) {
     std::ifstream in(path_or_text, std::ios::binary);
     if (!in) throw py::value_error(path_or_text + ": cannot read the config file");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    c.text = ss.str();
+    // At most one chunk past parse_config's 16 MiB limit (it refuses the
+    // size): a file that never ends (/dev/zero) is not read forever.
+    constexpr std::size_t kLimit = (std::size_t(16) << 20) + 1;
+    char buf[1 << 16];
+    while (c.text.size() <= kLimit && (in.read(buf, sizeof buf) || in.gcount() > 0))
+      c.text.append(buf, static_cast<std::size_t>(in.gcount()));
     c.source = path_or_text;
   } else {
     c.text = path_or_text;

@@ -576,6 +576,60 @@ std::string trim(std::string_view s) {
   return std::string(s.substr(b, e - b + 1));
 }
 
+/// Limits checked before toml++ parses a text: its parser recurses once per
+/// level of nesting and overflowed the stack on a key nested 100 000 deep.
+/// A config nests a few levels; 64 leaves room for any real one.
+constexpr int kMaxConfigNesting = 64;
+constexpr std::size_t kMaxConfigBytes = std::size_t(16) << 20;  ///< 16 MiB
+
+/// Refuses TOML text nested deeper than kMaxConfigNesting: the segments of
+/// one dotted key or table header (its '.' outside strings that are not a
+/// number's digit.digit) and the depth of [ and {. Strings (basic, literal,
+/// multi-line) and comments are skipped.
+void check_nesting(std::string_view text, const std::string& source) {
+  int depth = 0, line = 1, dots = 0;
+  auto too_deep = [&](const char* what) {
+    fail(source + ":" + std::to_string(line),
+         std::string(what) + " nested deeper than " + std::to_string(kMaxConfigNesting) +
+             " levels (the limit of a config)");
+  };
+  auto digit = [&](std::size_t k) { return k < text.size() && text[k] >= '0' && text[k] <= '9'; };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      dots = 0;
+    } else if (c == '#') {  // comment: to the end of the line
+      while (i + 1 < text.size() && text[i + 1] != '\n') ++i;
+    } else if (c == '"' || c == '\'') {
+      const bool multi = text.substr(i, 3) == std::string(3, c);
+      const std::size_t width = multi ? 3 : 1;
+      std::size_t j = i + width;
+      for (; j < text.size(); ++j) {
+        if (c == '"' && text[j] == '\\') {
+          ++j;
+          continue;
+        }
+        if (text[j] == '\n') {
+          if (!multi) break;  // toml++ reports the unterminated string
+          ++line;
+        }
+        if (text.substr(j, width) == text.substr(i, width)) break;
+      }
+      i = std::min(j + width, text.size()) - 1;
+    } else if (c == '.') {
+      if (!(i > 0 && digit(i - 1) && digit(i + 1)) && ++dots >= kMaxConfigNesting) too_deep("a key");
+    } else if (c == '=' || c == ',') {
+      dots = 0;
+    } else if (c == '[' || c == '{') {
+      dots = 0;
+      if (++depth > kMaxConfigNesting) too_deep("a value or table");
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+}
+
 /// Applies "a.b.c=value" to root. The value is parsed as a TOML value
 /// ("x = " + value); if that fails it is taken as a string.
 void apply_override(toml::table& root, const std::string& spec) {
@@ -584,6 +638,7 @@ void apply_override(toml::table& root, const std::string& spec) {
   if (eq == std::string::npos) fail(origin, "expected key=value");
   const std::string key = trim(std::string_view(spec).substr(0, eq));
   const std::string value = trim(std::string_view(spec).substr(eq + 1));
+  check_nesting(spec, origin);
 
   std::vector<std::string> parts;
   for (size_t b = 0;;) {
@@ -1318,6 +1373,10 @@ constexpr Example kExamples[] = {
 
 SimulationConfig parse_config(std::string_view toml_text, const std::string& source,
                               const std::vector<std::string>& overrides, ConfigUse use) {
+  if (toml_text.size() > kMaxConfigBytes)
+    fail(source, "the config is " + std::to_string(toml_text.size()) + " bytes, more than " +
+                     std::to_string(kMaxConfigBytes) + " (16 MiB, the limit of a config)");
+  check_nesting(toml_text, source);
   toml::table root;
   try {
     root = toml::parse(toml_text, source);
@@ -1335,10 +1394,18 @@ SimulationConfig load_config(const std::string& path, const std::vector<std::str
                              ConfigUse use) {
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot read config file");
-  std::ostringstream text;
-  text << in.rdbuf();
+  // Up to the limit: a device or a pipe that never ends (/dev/zero) is
+  // refused instead of read forever.
+  std::string text;
+  char buf[1 << 16];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxConfigBytes)
+      fail(path, "the config file is larger than " + std::to_string(kMaxConfigBytes) +
+                     " bytes (16 MiB, the limit of a config)");
+  }
   if (in.bad()) fail(path, "error while reading config file");
-  return parse_config(text.str(), path, overrides, use);
+  return parse_config(text, path, overrides, use);
 }
 
 std::vector<std::string> example_names() {

@@ -278,6 +278,30 @@ grep -q "note: integrator.duration = 0.0105 s is not a whole number of steps of 
 grep -Eq '"time": 0\.01(1|0999999)' "$D/half/summary.json" || fail "summary.json time: $(grep '"time"' "$D/half/summary.json")"
 ]=])
 
+  liebeam_cli_test(config_limits [=[
+# Nesting and size are checked before the TOML parser runs (it recursed once
+# per level and overflowed the stack near 100 000 levels): exit 2, the line.
+python3 -c "print('.'.join(['a']*100000) + ' = 1')" > "$D/deep_key.toml"
+run 2 "$L" simulate "$D/deep_key.toml"
+stderr_is_error "deep_key\.toml:1: a key nested deeper than 64 levels"
+python3 -c "print('[beam]'); print('x = ' + '['*100000 + ']'*100000)" > "$D/deep_value.toml"
+run 2 "$L" simulate "$D/deep_value.toml"
+stderr_is_error "deep_value\.toml:2: a value or table nested deeper than 64 levels"
+python3 -c "print('[' + '.'.join(['t']*70000) + ']')" > "$D/deep_table.toml"
+run 2 "$L" static "$D/deep_table.toml"
+stderr_is_error "deep_table\.toml:1: a key nested deeper than 64 levels"
+flying_beam
+run 2 "$L" simulate "$FB" --set "beam.length=$(python3 -c "print('['*100000)")" --out "$D/out"
+stderr_is_error "--set beam\.length=.*nested deeper than 64 levels"
+# Dots inside strings, comments and numbers are not nesting.
+printf '# a.b.c.d.e.f.g.h.i.j.k.l.m.n.o.p.q.r.s.t.u.v.w.x.y.z.a.b.c.d.e.f.g.h.i.j.k.l.m.n.o.p.q.r.s.t.u.v.w.x.y.z.a.b.c.d\n' > "$D/dots.toml"
+cat "$FB" >> "$D/dots.toml"
+run 0 "$L" simulate "$D/dots.toml" --quiet --set integrator.duration=0.002 --set "output.dir=\"$D/o.........................................................................\""
+# A file that never ends is refused after 16 MiB, not read forever.
+run 2 "$L" simulate /dev/zero
+stderr_is_error "/dev/zero: the config file is larger than 16777216 bytes"
+]=])
+
   liebeam_cli_test(unstable_time_step [=[
 # Above the stable estimate (about 6.2e-3 s for flying-beam): refused, estimate given.
 flying_beam

@@ -157,6 +157,10 @@ def test_bad_input_raises_value_error_naming_the_key():
         flying().set_nodes(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="overrides"):
         flying({"beam.elements": object()})
+    with pytest.raises(ValueError, match="nested deeper than 64 levels"):
+        liebeam.load_config(".".join(["a"] * 100000) + " = 1")
+    with pytest.raises(ValueError, match="16 MiB"):
+        liebeam.load_config("/dev/zero")
 
 
 def test_a_step_that_does_not_converge_raises_step_failure_and_keeps_the_state():
