@@ -57,6 +57,7 @@ add_custom_command(OUTPUT ${_examples_inc}
   VERBATIM)
 target_sources(liebeam PRIVATE ${_examples_inc})
 install(FILES ${_example_files} DESTINATION ${CMAKE_INSTALL_DATADIR}/liebeam/examples)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/sweeps DESTINATION ${CMAKE_INSTALL_DATADIR}/liebeam/examples)
 target_include_directories(liebeam
   PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
@@ -99,6 +100,17 @@ if(LIEBEAM_BUILD_CLI)
   target_include_directories(liebeam_cli PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(liebeam_cli PRIVATE liebeam::liebeam CLI11::CLI11 tomlplusplus::tomlplusplus)
   target_compile_options(liebeam_cli PRIVATE ${LIEBEAM_WARNINGS})
+  # `liebeam sweep` under mpirun hands cases to MPI ranks (OpenMPI from Debian:
+  # libopenmpi-dev, openmpi-bin); without MPI it runs them on this machine.
+  option(LIEBEAM_WITH_MPI "Build liebeam sweep's MPI mode when MPI is found" ON)
+  if(LIEBEAM_WITH_MPI)
+    find_package(MPI COMPONENTS CXX)  # the C API, through the C++ component (no C language enabled)
+    if(MPI_CXX_FOUND)
+      target_link_libraries(liebeam_cli PRIVATE MPI::MPI_CXX)
+      target_compile_definitions(liebeam_cli PRIVATE LIEBEAM_HAVE_MPI)
+      set(LIEBEAM_MPIEXEC ${MPIEXEC_EXECUTABLE})
+    endif()
+  endif()
   install(TARGETS liebeam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 

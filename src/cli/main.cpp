@@ -6,6 +6,7 @@
 ///   liebeam static [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam modes [CONFIG.toml] [--count K] [--set key=value]... [--out DIR] [--json] [--quiet]
 ///   liebeam synth [CONFIG.toml] [--set key=value]... [--out DIR] [--json] [--quiet]
+///   liebeam sweep SWEEP.toml [--out DIR] [--jobs K] [--quiet]   (sweep.hpp)
 ///   liebeam example [NAME] [--list]
 ///   liebeam keys                      (every config key: docs/config.md)
 ///   liebeam --version
@@ -50,6 +51,7 @@
 #include "liebeam/synthesis.hpp"
 #include "liebeam/version.hpp"
 #include "liebeam/writers.hpp"
+#include "src/cli/sweep.hpp"
 
 namespace {
 
@@ -583,7 +585,8 @@ int run_cli(int argc, char** argv) {
   app.footer(
       "Exit codes: 0 success, 2 bad input (config, option, time step), 3 solver failure\n"
       "(simulate: a step did not converge; static: no equilibrium found;\n"
-      "modes: no equilibrium or an unstable one; synth: a non-finite sample),\n"
+      "modes: no equilibrium or an unstable one; synth: a non-finite sample;\n"
+      "sweep: some case failed, the table is complete),\n"
       "1 I/O or internal error. Built-in configs: liebeam example --list");
 
   SimulateArgs sim_args;
@@ -615,6 +618,18 @@ int run_cli(int argc, char** argv) {
   CLI::App* keys = app.add_subcommand(
       "keys", "Print every configuration key with its type, default and range (Markdown: "
               "docs/config.md)");
+  liebeam_cli::SweepArgs sweep_args;
+  CLI::App* swp = app.add_subcommand(
+      "sweep", "Run every case of a parameter sweep (a base config and parameter lists; "
+               "src/cli/sweep.hpp) into DIR/case-NNN, with the table DIR/sweep.csv and sweep.json");
+  swp->add_option("sweep", sweep_args.file, "Sweep file (TOML with a [sweep] table)")
+      ->required()
+      ->type_name("SWEEP.toml");
+  swp->add_option("--out", sweep_args.out, "Output folder (default: the sweep file's path without .toml)")
+      ->type_name("DIR");
+  swp->add_option("--jobs,-j", sweep_args.jobs, "Cases run at once (default 0: every core)")
+      ->type_name("K");
+  swp->add_flag("--quiet,-q", sweep_args.quiet, "No progress on stderr");
   std::string example_name;
   bool list = false;
   CLI::App* ex = app.add_subcommand("example", "Print a built-in config (runnable as printed)");
@@ -632,12 +647,18 @@ int run_cli(int argc, char** argv) {
   if (mod->parsed()) return modes(modes_args, modes_count);
   if (syn->parsed()) return synth(synth_args);
   if (ex->parsed()) return example(example_name, list);
+  if (swp->parsed()) {
+    std::error_code ec;
+    const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+    if (ec) return error("sweep: cannot find this executable (/proc/self/exe): " + ec.message(), kExitInternal);
+    return liebeam_cli::run_sweep(sweep_args, self);
+  }
   if (keys->parsed()) {
     std::cout << liebeam::config_reference();
     std::cout.flush();
     return std::cout ? kExitOk : error("cannot write to stdout", kExitInternal);
   }
-  return error("a command is required: simulate, static, modes, synth, example or keys (run 'liebeam --help')",
+  return error("a command is required: simulate, static, modes, synth, sweep, example or keys (run 'liebeam --help')",
                kExitBadInput);
 }
 
