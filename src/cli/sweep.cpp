@@ -346,9 +346,9 @@ const std::vector<std::pair<const char*, double Row::*>>& metrics() {
   return m;
 }
 
-std::string row_json(const Row& r, const Sweep& s) {
-  liebeam::JsonWriter w;
-  w.begin_object();
+/// One row as a JSON object (case.json, and each entry of sweep.json's cases).
+void write_row(liebeam::JsonWriter& w, const Row& r, const Sweep& s, liebeam::JsonWriter::Layout layout) {
+  w.begin_object(layout);
   w.member("case", r.index);
   w.member("dir", r.dir);
   w.key("parameters").begin_object(liebeam::JsonWriter::Layout::kInline);
@@ -359,6 +359,11 @@ std::string row_json(const Row& r, const Sweep& s) {
   w.member("reason", r.reason);
   for (const auto& [name, field] : metrics()) w.member(name, r.*field);
   w.end_object();
+}
+
+std::string row_json(const Row& r, const Sweep& s) {
+  liebeam::JsonWriter w;
+  write_row(w, r, s, liebeam::JsonWriter::Layout::kBlock);
   return w.str();
 }
 
@@ -485,19 +490,7 @@ std::string table_json(const Sweep& s, const std::vector<Row>& rows) {
   }
   w.end_array();
   w.key("cases").begin_array(liebeam::JsonWriter::Layout::kBlock);
-  for (const Row& r : rows) {
-    w.begin_object(liebeam::JsonWriter::Layout::kInline);
-    w.member("case", r.index);
-    w.member("dir", r.dir);
-    w.key("parameters").begin_object(liebeam::JsonWriter::Layout::kInline);
-    for (std::size_t p = 0; p < s.parameters.size(); ++p) w.member(s.parameters[p].key, cell_text(r.values[p]));
-    w.end_object();
-    w.member("status", r.status);
-    w.member("exit_code", r.exit_code);
-    w.member("reason", r.reason);
-    for (const auto& [name, field] : metrics()) w.member(name, r.*field);
-    w.end_object();
-  }
+  for (const Row& r : rows) write_row(w, r, s, liebeam::JsonWriter::Layout::kInline);
   w.end_array();
   w.end_object();
   return w.str();
