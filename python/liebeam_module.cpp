@@ -32,6 +32,7 @@
 #include "liebeam/observer.hpp"
 #include "liebeam/reports.hpp"
 #include "liebeam/se3.hpp"
+#include "liebeam/writers.hpp"
 
 namespace py = pybind11;
 
@@ -481,6 +482,18 @@ PYBIND11_MODULE(liebeam, m) {
            "Discrete strains η_e (curvature-torsion, then axial-shear), N x 6.")
       .def("stresses", [](PyIntegrator& i) { return vectors(i.stresses_vector()); },
            "Stresses λ_e = ℂ(η_e − η0_e) (moments, then forces; body frame), N x 6.")
+      .def(
+          "write_vtp",
+          [](PyIntegrator& i, const std::string& path) {
+            try {
+              liebeam::write_text_file(path, liebeam::vtp_frame(i.integrator()));
+            } catch (const std::runtime_error& e) {
+              throw py::value_error(e.what());
+            }
+          },
+          py::arg("path"),
+          "Writes the current state as one ParaView/VTK frame (.vtp: node frames and velocities, "
+          "element strains and stresses), as simulate's [output] vtk does.")
       .def("momentum", [](PyIntegrator& i) { return vector6(i.integrator().diagnostics().momentum); },
            "Spatial momentum map (angular about the origin, linear), 6.")
       .def(

@@ -1099,6 +1099,7 @@ OutputOptions read_output(const View& v) {
   o.dir = v.string_key("dir");
   if (o.dir.empty()) v.violates("dir", "a non-empty path");
   o.every = v.integer_key("every");
+  o.vtk = v.boolean_key("vtk");
   return o;
 }
 

@@ -3,6 +3,8 @@
 
 #include "liebeam/writers.hpp"
 
+#include "liebeam/discretisation.hpp"
+#include "liebeam/integrator.hpp"
 #include "liebeam/json.hpp"
 
 #include <cerrno>
@@ -262,6 +264,139 @@ void SummaryJsonWriter::write(const std::string& text) {
   std::error_code ec;
   std::filesystem::rename(tmp, path_, ec);
   if (ec) error_ = "cannot rename " + tmp + " to " + path_ + ": " + ec.message();
+}
+
+// ------------------------------------------------------------------ VTK
+
+namespace {
+
+/// A <DataArray> of Float64 with `components` per tuple.
+void data_array(std::string* out, const char* name, int components, const std::vector<double>& v) {
+  *out += "        <DataArray type=\"Float64\" Name=\"";
+  *out += name;
+  *out += "\" NumberOfComponents=\"";
+  *out += std::to_string(components);
+  *out += "\" format=\"ascii\">\n          ";
+  char buf[40];
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (i) *out += (i % components == 0) ? "\n          " : " ";
+    out->append(buf, format17(buf, sizeof buf, v[i]));
+  }
+  *out += "\n        </DataArray>\n";
+}
+
+}  // namespace
+
+std::string vtp_frame(const Integrator& integrator) {
+  const std::vector<Se3>& g = integrator.poses();
+  const std::vector<Vector6>& xi = integrator.twists();
+  const Discretisation& d = integrator.discretisation();
+  const int n = static_cast<int>(g.size()), N = d.elements();
+  std::vector<double> points, d1, d2, d3, velocity, angular_velocity;
+  for (int a = 0; a < n; ++a) {
+    const Matrix3& R = g[a].R;
+    const Vector3 v = R * linear(xi[a]), w = R * angular(xi[a]);
+    for (int i = 0; i < 3; ++i) {
+      points.push_back(g[a].r[i]);
+      d1.push_back(R(i, 0));
+      d2.push_back(R(i, 1));
+      d3.push_back(R(i, 2));
+      velocity.push_back(v[i]);
+      angular_velocity.push_back(w[i]);
+    }
+  }
+  std::vector<Vector6> eta;
+  d.strains(g, &eta);
+  std::vector<double> strain, stress;
+  for (int e = 0; e < N; ++e) {
+    const Vector6 lambda = d.stress(e, eta[e]);
+    for (int i = 0; i < 6; ++i) {
+      strain.push_back(eta[e][i]);
+      stress.push_back(lambda[i]);
+    }
+  }
+  std::string out;
+  out.reserve(static_cast<std::size_t>(n) * 600);
+  char buf[40];
+  out += "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n";
+  out += "  <PolyData>\n    <FieldData>\n";
+  out += "      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">";
+  out.append(buf, format17(buf, sizeof buf, integrator.time()));
+  out += "</DataArray>\n    </FieldData>\n";
+  out += "    <Piece NumberOfPoints=\"";
+  out += std::to_string(n);
+  out += "\" NumberOfVerts=\"0\" NumberOfLines=\"";
+  out += std::to_string(N);
+  out += "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
+  out += "      <PointData Vectors=\"velocity\">\n";
+  data_array(&out, "d1", 3, d1);
+  data_array(&out, "d2", 3, d2);
+  data_array(&out, "d3", 3, d3);
+  data_array(&out, "velocity", 3, velocity);
+  data_array(&out, "angular_velocity", 3, angular_velocity);
+  out += "      </PointData>\n      <CellData>\n";
+  data_array(&out, "strain", 6, strain);
+  data_array(&out, "stress", 6, stress);
+  out += "      </CellData>\n      <Points>\n";
+  data_array(&out, "points", 3, points);
+  out += "      </Points>\n      <Lines>\n";
+  out += "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n         ";
+  // Appended piece by piece (g++ 12 warns, wrongly, on " " + string chains).
+  for (int e = 0; e < N; ++e) {
+    out += ' ';
+    out += std::to_string(e);
+    out += ' ';
+    out += std::to_string(e + 1);
+  }
+  out += "\n        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n         ";
+  for (int e = 0; e < N; ++e) {
+    out += ' ';
+    out += std::to_string(2 * (e + 1));
+  }
+  out += "\n        </DataArray>\n      </Lines>\n    </Piece>\n  </PolyData>\n</VTKFile>\n";
+  return out;
+}
+
+VtkWriter::VtkWriter(const std::string& dir, long every) : dir_(dir), every_(checked_every(every)) {
+  std::error_code ec;
+  std::filesystem::create_directories(std::filesystem::path(dir) / "vtk", ec);
+  if (ec) throw std::runtime_error("cannot create " + (std::filesystem::path(dir) / "vtk").string() + ": " + ec.message());
+}
+
+void VtkWriter::begin(const Integrator& integrator, long) { frame(integrator); }
+
+void VtkWriter::observe(const Integrator& integrator) {
+  if (integrator.steps() % every_ == 0) frame(integrator);
+}
+
+void VtkWriter::end(const Integrator&, const RunResult&) {}
+
+void VtkWriter::frame(const Integrator& integrator) {
+  if (!error_.empty()) return;  // the first failure stops the series
+  char name[40];
+  std::snprintf(name, sizeof name, "vtk/step-%09ld.vtp", integrator.steps());
+  const std::filesystem::path dir(dir_);
+  try {
+    write_text_file((dir / name).string(), vtp_frame(integrator));
+    frames_.emplace_back(integrator.time(), name);
+    std::string pvd =
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" "
+        "byte_order=\"LittleEndian\">\n  <Collection>\n";
+    char buf[40];
+    for (const auto& [t, file] : frames_) {
+      pvd += "    <DataSet timestep=\"";
+      pvd.append(buf, format17(buf, sizeof buf, t));
+      pvd += "\" group=\"\" part=\"0\" file=\"";
+      pvd += file;
+      pvd += "\"/>\n";
+    }
+    pvd += "  </Collection>\n</VTKFile>\n";
+    const std::string path = (dir / "trajectory.pvd").string();
+    write_text_file(path + ".tmp", pvd);
+    std::filesystem::rename(path + ".tmp", path);
+  } catch (const std::exception& e) {
+    error_ = e.what();
+  }
 }
 
 void write_text_file(const std::string& path, const std::string& text) {

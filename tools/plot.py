@@ -6,6 +6,7 @@
     tools/plot.py spectrogram DIR   # DIR/*.wav            -> DIR/spectrogram.png
     tools/plot.py shapes      DIR   # DIR/trajectory.csv   -> DIR/shapes.png
     tools/plot.py pitch       DIR   # DIR/*.wav            -> DIR/pitch.png (fundamental over time)
+    tools/plot.py vtk         DIR   # DIR/trajectory.pvd   -> DIR/vtk.png (3-D, the section frames' d2)
     tools/plot.py all         DIR   # every plot whose input is in DIR
 
 Options: --wav FILE (default: the only/first *.wav in DIR), --channel K,
@@ -243,9 +244,63 @@ def plot_pitch(args):
     return dst
 
 
+def read_vtp(path):
+    """(time, {array name: (tuples x components) array}) of a .vtp frame."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(path).getroot()
+    arrays = {}
+    for a in root.iter("DataArray"):
+        name = a.get("Name")
+        values = np.array(a.text.split(), dtype=float)
+        arrays[name] = values.reshape(-1, int(a.get("NumberOfComponents", "1")))
+    return float(arrays["TimeValue"][0, 0]), arrays
+
+
+def read_pvd(path):
+    """[(timestep, .vtp path)] of a ParaView collection."""
+    import xml.etree.ElementTree as ET
+    base = os.path.dirname(path)
+    return [(float(d.get("timestep")), os.path.join(base, d.get("file")))
+            for d in ET.parse(path).getroot().iter("DataSet")]
+
+
+def plot_vtk(args):
+    path = os.path.join(args.dir, "trajectory.pvd")
+    if not os.path.exists(path):
+        fail(f"{path} not found (simulate with --set output.vtk=true)")
+    frames = read_pvd(path)
+    if not frames:
+        fail(f"{path} lists no frames")
+    picks = [frames[i] for i in np.linspace(0, len(frames) - 1, min(args.count, len(frames))).astype(int)]
+    fig = plt.figure(figsize=(7, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    colours = plt.cm.viridis(np.linspace(0, 1, len(picks)))
+    span = 0
+    shapes = []
+    for (t, f), c in zip(picks, colours):
+        _, a = read_vtp(f)
+        r = a["points"]
+        span = max(span, np.ptp(r, axis=0).max())
+        shapes.append((t, r, a["d2"], c))
+    for t, r, d2, c in shapes:
+        ax.plot(r[:, 0], r[:, 1], r[:, 2], color=c, lw=2, label=f"t = {t:.3g} s")
+        tick = 0.04 * span * d2  # the section's d2 director: shows the twist and the frame
+        for p, q in zip(r, r + tick):
+            ax.plot([p[0], q[0]], [p[1], q[1]], [p[2], q[2]], color=c, lw=0.8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("beam from trajectory.pvd (centre line, d2 directors)")
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    dst = out_path(args, "vtk.png")
+    fig.savefig(dst, dpi=110)
+    return dst
+
+
 PLOTS = {"energy": plot_energy, "spectrum": plot_spectrum,
          "spectrogram": plot_spectrogram, "shapes": plot_shapes,
-         "pitch": plot_pitch}
+         "pitch": plot_pitch, "vtk": plot_vtk}
 
 
 def main():
@@ -268,7 +323,8 @@ def main():
             fail("--out applies to one plot, not 'all'")
         done = []
         have_wav = args.wav or glob.glob(os.path.join(args.dir, "*.wav"))
-        for name, needs in (("energy", "energy.csv"), ("shapes", "trajectory.csv")):
+        for name, needs in (("energy", "energy.csv"), ("shapes", "trajectory.csv"),
+                            ("vtk", "trajectory.pvd")):
             if os.path.exists(os.path.join(args.dir, needs)):
                 done.append(PLOTS[name](args))
         if have_wav:

@@ -26,6 +26,7 @@ namespace liebeam {
 struct OutputOptions {
   std::string dir = "out";  ///< output folder (created if missing)
   long every = 1;           ///< write a CSV row every `every` steps (≥ 1)
+  bool vtk = false;         ///< also a ParaView series (VtkWriter, writers.hpp), every `every` steps
 };
 
 /// A whole simulation, as read from a config file.

@@ -168,6 +168,40 @@ class SummaryJsonWriter final : public Observer {
   std::string error_;
 };
 
+/// One frame of the beam for ParaView/VTK: a VTK XML PolyData (.vtp) text,
+/// ASCII, numbers with 17 significant digits. Points are the nodes r_a, the
+/// cells the N elements (2-point lines). Point data: the section frame's
+/// directors d1, d2, d3 (the columns of R_a), the spatial velocity R_a v_a
+/// and angular velocity R_a ω_a. Cell data: the discrete strain η_e and the
+/// stress λ_e = ℂ(η_e − η0_e), 6 components each (body frame, moment or
+/// curvature rows first). Field data: the time t.
+std::string vtp_frame(const Integrator& integrator);
+
+/// [output] vtk = true: at step 0 and every `every` steps, DIR/vtk/step-NNNNNNNNN.vtp
+/// (vtp_frame) and DIR/trajectory.pvd, the ParaView collection of those
+/// frames with their times (rewritten, atomically, after each frame).
+class VtkWriter final : public Observer {
+ public:
+  /// `dir` is the output folder; throws std::runtime_error if DIR/vtk
+  /// cannot be created.
+  VtkWriter(const std::string& dir, long every);
+
+  void begin(const Integrator& integrator, long planned_steps) override;
+  void observe(const Integrator& integrator) override;
+  void end(const Integrator& integrator, const RunResult& result) override;
+
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+
+ private:
+  void frame(const Integrator& integrator);
+
+  std::string dir_;
+  long every_;
+  std::vector<std::pair<double, std::string>> frames_;  ///< (t, file relative to dir_)
+  std::string error_;
+};
+
 /// Writes `text` to `path` (replacing it); throws std::runtime_error
 /// "cannot write <path>: <reason>".
 void write_text_file(const std::string& path, const std::string& text);

@@ -99,6 +99,22 @@ def test_run_calls_the_observer_and_stops_at_the_duration():
     assert times[-1] == pytest.approx(0.1, rel=1e-12)
 
 
+def test_write_vtp_is_the_state(tmp_path):
+    import xml.etree.ElementTree as ET
+    integ = liebeam.make_integrator(flying())
+    integ.step(30)
+    path = tmp_path / "frame.vtp"
+    integ.write_vtp(str(path))
+    arrays = {d.get("Name"): np.array(d.text.split(), dtype=float).reshape(-1, int(d.get("NumberOfComponents", "1")))
+              for d in ET.parse(path).getroot().iter("DataArray")}
+    assert np.abs(arrays["points"] - integ.positions()).max() == 0
+    assert np.abs(arrays["d1"] - integ.rotations()[:, :, 0]).max() == 0
+    assert np.abs(arrays["stress"] - integ.stresses()).max() == 0
+    assert float(arrays["TimeValue"][0, 0]) == integ.time
+    with pytest.raises(ValueError, match="cannot write"):
+        integ.write_vtp(str(tmp_path / "no-such-folder" / "frame.vtp"))
+
+
 def test_set_nodes_gives_the_same_beam_as_its_config():
     cfg = liebeam.load_config(liebeam.example("cantilever"))
     a = liebeam.make_integrator(cfg)

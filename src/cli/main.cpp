@@ -221,9 +221,18 @@ int simulate(const SimulateArgs& args) {
   } catch (const std::runtime_error& e) {
     return error(e.what(), kExitBadInput);
   }
+  std::unique_ptr<liebeam::VtkWriter> vtk;
+  if (cfg.output.vtk) {
+    try {
+      vtk = std::make_unique<liebeam::VtkWriter>(cfg.output.dir, cfg.output.every);
+    } catch (const std::runtime_error& e) {
+      return error(e.what(), kExitBadInput);
+    }
+  }
   liebeam::EnergyMonitor monitor;
   liebeam::SummaryJsonWriter summary((dir / "summary.json").string(), monitor, cfg.duration);
   std::vector<liebeam::Observer*> observers{&monitor, energy.get(), trajectory.get()};
+  if (vtk) observers.push_back(vtk.get());
   std::unique_ptr<liebeam::StringDriver> driver;
   std::unique_ptr<liebeam::AudioRecorder> recorder;
   double wav_scale = 0;
@@ -277,6 +286,7 @@ int simulate(const SimulateArgs& args) {
   }
   for (const std::string* e : {&energy->error(), &trajectory->error(), &summary.error()})
     if (!e->empty()) return error(*e, kExitInternal);
+  if (vtk && !vtk->ok()) return error(vtk->error(), kExitInternal);
 
   if (result.failed)
     return error("solver failure: " + result.failure + "; the files in " + cfg.output.dir +
