@@ -22,6 +22,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -126,6 +127,10 @@ std::string suggestion(const Schema& parent, const std::string& parent_path,
   int best = limit + 1;
   std::string best_key;
   for (const auto& [k, c] : parent.children) {
+    // Lengths that differ by more than the limit cannot be within it: the
+    // quadratic distance is only computed for keys of a like length (a
+    // 100 kB key took 21 s).
+    if (std::abs(static_cast<long>(name.size()) - static_cast<long>(k.size())) > limit) continue;
     const int d = edit_distance(name, k);
     if (d < best) {
       best = d;
@@ -137,7 +142,7 @@ std::string suggestion(const Schema& parent, const std::string& parent_path,
     std::vector<std::pair<std::string, std::string>> paths;
     all_paths(schema(), "", &paths);
     for (const auto& [leaf, path] : paths)
-      if (edit_distance(name, leaf) == 0) {
+      if (leaf.size() == name.size() && edit_distance(name, leaf) == 0) {
         best_key = path;
         break;
       }
@@ -153,8 +158,22 @@ std::string one_line(std::string s) {
   return s;
 }
 
+/// Messages quote what the user wrote; a 10 MB value must not become a 10 MB
+/// line. Longer messages keep their start and their end (where the rule is).
+constexpr std::size_t kMaxMessage = 600;
+
 [[noreturn]] void fail(const std::string& where, const std::string& what) {
-  throw ConfigError(one_line(where.empty() ? what : where + ": " + what));
+  std::string m = one_line(where.empty() ? what : where + ": " + what);
+  if (m.size() > kMaxMessage) {
+    // Cut between UTF-8 characters (not before a continuation byte).
+    auto boundary = [&m](std::size_t i) {
+      while (i > 0 && (static_cast<unsigned char>(m[i]) & 0xC0) == 0x80) --i;
+      return i;
+    };
+    const std::size_t head = boundary(kMaxMessage - 200), tail = boundary(m.size() - 190);
+    m = m.substr(0, head) + " […" + std::to_string(tail - head) + " bytes…] " + m.substr(tail);
+  }
+  throw ConfigError(m);
 }
 
 std::string number_text(double x) {

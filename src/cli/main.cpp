@@ -27,6 +27,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <iostream>
@@ -72,6 +73,16 @@ int error(const std::string& message, int code) {
   std::cerr << "liebeam: error: " << one_line(message) << std::endl;
   return code;
 }
+
+/// Writes `text` to stdout and flushes; false (errno set) when that fails, e.g.
+/// a full disk or `> /dev/full`: the caller exits 1 saying so.
+bool write_stdout(const std::string& text) {
+  std::cout << text;
+  std::cout.flush();
+  return static_cast<bool>(std::cout);
+}
+
+int stdout_error() { return error(std::string("cannot write to stdout: ") + std::strerror(errno), kExitInternal); }
 
 std::string seconds_text(double s) {
   char buf[32];
@@ -185,6 +196,16 @@ int simulate(const SimulateArgs& args) {
     cfg.initial = string->initial;
   }
 
+  // The sound file must not be one of the run's other outputs.
+  if (cfg.audio) {
+    const std::string name = std::filesystem::path(cfg.audio->file).lexically_normal().string();
+    for (const char* other : {"energy.csv", "trajectory.csv", "summary.json", "trajectory.pvd"})
+      if (name == other)
+        return error(source + ": audio.file = \"" + cfg.audio->file + "\" is the run's " + other +
+                         " (name the sound something else)",
+                     kExitBadInput);
+  }
+
   // The model, checked once more by the integrator (stable time step).
   std::unique_ptr<liebeam::Integrator> integrator;
   try {
@@ -281,8 +302,7 @@ int simulate(const SimulateArgs& args) {
   }
 
   if (args.json) {
-    std::cout << summary.json();
-    std::cout.flush();
+    if (!write_stdout(summary.json())) return stdout_error();
   }
   for (const std::string* e : {&energy->error(), &trajectory->error(), &summary.error()})
     if (!e->empty()) return error(*e, kExitInternal);
@@ -362,8 +382,7 @@ int static_equilibrium(const SimulateArgs& args) {
     return error(e.what(), kExitInternal);
   }
   if (args.json) {
-    std::cout << json;
-    std::cout.flush();
+    if (!write_stdout(json)) return stdout_error();
   }
   if (!result.converged)
     return error("no static equilibrium: " + result.message + "; " + cfg.output.dir +
@@ -429,8 +448,7 @@ int modes(const SimulateArgs& args, int count) {
     return error(e.what(), kExitInternal);
   }
   if (args.json) {
-    std::cout << json;
-    std::cout.flush();
+    if (!write_stdout(json)) return stdout_error();
   }
   if (!args.quiet) {
     std::fprintf(stderr, "  #  frequency [Hz]  kind        plane   n%s\n",
@@ -473,6 +491,9 @@ int synth(const SimulateArgs& args) {
     return rc;
   const liebeam::AudioOptions& audio = *cfg.audio;
   const liebeam::Excitation& excitation = *cfg.excitation;
+  if (std::filesystem::path(audio.file).lexically_normal() == "synth.json")
+    return error(source + ": audio.file = \"synth.json\" is the run's synth.json (name the sound something else)",
+                 kExitBadInput);
   liebeam::ModalBasis basis;
   std::unique_ptr<liebeam::ModalSynthesizer> synthesizer;
   try {
@@ -511,8 +532,7 @@ int synth(const SimulateArgs& args) {
     return error(e.what(), kExitInternal);
   }
   if (args.json) {
-    std::cout << json;
-    std::cout.flush();
+    if (!write_stdout(json)) return stdout_error();
   }
   if (!args.quiet) {
     char buf[400];
@@ -562,15 +582,17 @@ int synth(const SimulateArgs& args) {
 
 int example(const std::string& name, bool list) {
   if (list || name.empty()) {
-    for (const std::string& n : liebeam::example_names()) std::cout << n << "\n";
-    return kExitOk;
+    std::string names;
+    for (const std::string& n : liebeam::example_names()) names += n + "\n";
+    return write_stdout(names) ? kExitOk : stdout_error();
   }
+  std::string text;
   try {
-    std::cout << liebeam::example_config(name);
+    text = liebeam::example_config(name);
   } catch (const liebeam::ConfigError& e) {
     return error(e.what(), kExitBadInput);
   }
-  return kExitOk;
+  return write_stdout(text) ? kExitOk : stdout_error();
 }
 
 /// The arguments every config-reading subcommand takes: CONFIG, --set,
@@ -664,9 +686,7 @@ int run_cli(int argc, char** argv) {
     return liebeam_cli::run_sweep(sweep_args, self);
   }
   if (keys->parsed()) {
-    std::cout << liebeam::config_reference();
-    std::cout.flush();
-    return std::cout ? kExitOk : error("cannot write to stdout", kExitInternal);
+    return write_stdout(liebeam::config_reference()) ? kExitOk : stdout_error();
   }
   return error("a command is required: simulate, static, modes, synth, sweep, example or keys (run 'liebeam --help')",
                kExitBadInput);
