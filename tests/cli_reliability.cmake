@@ -32,6 +32,14 @@ stderr_is_error 'audio.file = "synth.json" is the run.s synth.json'
 [ ! -e "$D/a/summary.json" ] || fail "a file was written for a refused config"
 ]=])
 
+  liebeam_cli_test(no_foreign_logging [=[
+# The Ceres reference solver failing: one line of liebeam's, no glog lines
+# ("Logging before InitGoogleLogging()", "Terminating: …") before it.
+"$L" example steel-wire > "$D/wire.toml" || fail "example steel-wire"
+run 3 "$L" simulate "$D/wire.toml" --set initial.stretch=1e300 --set integrator.solver=ceres --set integrator.max_subdivisions=1 --out "$D/out"
+stderr_is_error "solver failure: step 0 did not converge"
+]=])
+
   liebeam_cli_test(long_input_messages [=[
 # A 100 kB unknown key: the did-you-mean search skips keys of unlike length
 # (it took 21 s), and the message keeps its start and end (≤ 700 bytes).

@@ -40,6 +40,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <glog/logging.h>  // Ceres logs through glog (libgoogle-glog-dev, with libceres-dev)
 
 #include "liebeam/audio.hpp"
 #include "liebeam/config.hpp"
@@ -702,6 +703,13 @@ int main(int argc, char** argv) {
   // in a step and is unaffected.
   mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
   mallopt(M_TRIM_THRESHOLD, 128 * 1024 * 1024);
+  // The tool's errors are its own one line: Ceres's glog messages (the
+  // reference solver's "Terminating: Residual and Jacobian evaluation
+  // failed", glog's "Logging before InitGoogleLogging()") stay off the
+  // terminal, and glog writes no log files.
+  FLAGS_logtostderr = true;
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  google::InitGoogleLogging(argc > 0 ? argv[0] : "liebeam");
   try {
     return run_cli(argc, argv);
   } catch (const liebeam::ConfigError& e) {
