@@ -135,7 +135,7 @@ ElementFrame make_frame(const Discretisation& d, int e, const Se3& h, double dt 
   f.stiffness = d.stiffness();
   f.energy_old = d.element_energy(e, Vector6(Map::tau_inv(h) / f.ell));
   const Vector6& kv = d.model().damping.kelvin_voigt;
-  f.viscous = dt > 0 && (kv.array() != 0.0).any();  // isZero() would drop τ < 1e-12 s
+  f.viscous = dt > 0 && d.model().damping.has_kelvin_voigt();
   if (f.viscous) f.viscosity = kv.cwiseProduct(f.stiffness) / (f.ell * dt);
   return f;
 }

@@ -100,7 +100,7 @@ ImplicitScheme<Map>::ImplicitScheme(Discretisation disc, const InitialConditions
   strain_rate_.assign(N, Vector6::Zero());
   const Damping& damping = d.model().damping;
   viscous_ = damping.kelvin_voigt.cwiseProduct(d.stiffness());
-  damped_ = (damping.kelvin_voigt.array() != 0.0).any();  // isZero() would drop τ < 1e-12 s
+  damped_ = damping.has_kelvin_voigt();
   mass_damping_ = damping.mass_proportional;
   update_strains();
   potential_ = d.stored_energy(g_);

@@ -122,7 +122,10 @@ struct Damping {
   Vector6 kelvin_voigt = Vector6::Zero();  ///< τ_i [s], ordered as ℂ
   double mass_proportional = 0;            ///< c [1/s]
 
-  bool active() const { return mass_proportional != 0 || !kelvin_voigt.isZero(); }
+  /// Some retardation time is non-zero (exactly: Eigen's isZero() would take
+  /// any τ below its 1e-12 precision for none).
+  bool has_kelvin_voigt() const { return (kelvin_voigt.array() != 0.0).any(); }
+  bool active() const { return mass_proportional != 0 || has_kelvin_voigt(); }
   /// Throws std::invalid_argument for a negative or non-finite coefficient.
   void validate() const;
 };
