@@ -7,9 +7,12 @@
 #include "liebeam/integrator.hpp"
 #include "liebeam/json.hpp"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
@@ -249,21 +252,11 @@ void SummaryJsonWriter::end(const Integrator& integrator, const RunResult& resul
 
 /// Writes path.tmp and renames it over path: a reader never sees half a file.
 void SummaryJsonWriter::write(const std::string& text) {
-  const std::string tmp = path_ + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) {
-    error_ = "cannot write " + tmp + ": " + std::strerror(errno);
-    return;
+  try {
+    write_text_file_atomically(path_, text);
+  } catch (const std::runtime_error& e) {
+    error_ = e.what();
   }
-  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  const bool closed = std::fclose(f) == 0;
-  if (!written || !closed) {
-    error_ = "error writing " + tmp + ": " + std::strerror(errno);
-    return;
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path_, ec);
-  if (ec) error_ = "cannot rename " + tmp + " to " + path_ + ": " + ec.message();
 }
 
 // ------------------------------------------------------------------ VTK
@@ -369,16 +362,29 @@ void VtkWriter::observe(const Integrator& integrator) {
   if (integrator.steps() % every_ == 0) frame(integrator);
 }
 
-void VtkWriter::end(const Integrator&, const RunResult&) {}
+void VtkWriter::end(const Integrator&, const RunResult&) {
+  if (error_.empty() && frames_.size() != written_) collection();
+}
 
 void VtkWriter::frame(const Integrator& integrator) {
   if (!error_.empty()) return;  // the first failure stops the series
   char name[40];
   std::snprintf(name, sizeof name, "vtk/step-%09ld.vtp", integrator.steps());
-  const std::filesystem::path dir(dir_);
   try {
-    write_text_file((dir / name).string(), vtp_frame(integrator));
-    frames_.emplace_back(integrator.time(), name);
+    write_text_file((std::filesystem::path(dir_) / name).string(), vtp_frame(integrator));
+  } catch (const std::exception& e) {
+    error_ = e.what();
+    return;
+  }
+  frames_.emplace_back(integrator.time(), name);
+  // The collection lists every frame; rewritten at 1, 2, 4, 8, … frames (and
+  // at the end), so that its writes add up to O(frames), not O(frames²), and
+  // an interrupted run still has one that lists at least half its frames.
+  if ((frames_.size() & (frames_.size() - 1)) == 0) collection();
+}
+
+void VtkWriter::collection() {
+  try {
     std::string pvd =
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" "
         "byte_order=\"LittleEndian\">\n  <Collection>\n";
@@ -391,9 +397,8 @@ void VtkWriter::frame(const Integrator& integrator) {
       pvd += "\"/>\n";
     }
     pvd += "  </Collection>\n</VTKFile>\n";
-    const std::string path = (dir / "trajectory.pvd").string();
-    write_text_file(path + ".tmp", pvd);
-    std::filesystem::rename(path + ".tmp", path);
+    write_text_file_atomically((std::filesystem::path(dir_) / "trajectory.pvd").string(), pvd);
+    written_ = frames_.size();
   } catch (const std::exception& e) {
     error_ = e.what();
   }
@@ -406,6 +411,22 @@ void write_text_file(const std::string& path, const std::string& text) {
   const int err = errno;
   if (std::fclose(f) != 0 || !ok)
     throw std::runtime_error("cannot write " + path + ": " + std::strerror(ok ? errno : err));
+}
+
+void write_text_file_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
+  try {
+    write_text_file(tmp, text);
+  } catch (const std::runtime_error&) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  }
 }
 
 void ensure_output_dir(const std::string& dir) {

@@ -188,7 +188,7 @@ summary "$D/out/summary.json" ok
 grep -q '"steps": 500,' "$D/out/summary.json" || fail "summary.json: steps != 500"
 grep -Eq '"cpu_seconds": [0-9]' "$D/out/summary.json" || fail "summary.json: cpu_seconds"
 grep -Eq '^liebeam: 500 steps' "$D/stderr" || fail "no end report on stderr: $(cat "$D/stderr")"
-[ ! -e "$D/out/summary.json.tmp" ] || fail "temporary summary left behind"
+[ -z "$(ls "$D/out" | grep '\.tmp$')" ] || fail "temporary file left behind: $(ls "$D/out")"
 ]=])
 
   liebeam_cli_test(dissipated_column [=[

@@ -178,8 +178,9 @@ class SummaryJsonWriter final : public Observer {
 std::string vtp_frame(const Integrator& integrator);
 
 /// [output] vtk = true: at step 0 and every `every` steps, DIR/vtk/step-NNNNNNNNN.vtp
-/// (vtp_frame) and DIR/trajectory.pvd, the ParaView collection of those
-/// frames with their times (rewritten, atomically, after each frame).
+/// (vtp_frame), and DIR/trajectory.pvd, the ParaView collection of those
+/// frames with their times (written atomically at 1, 2, 4, … frames and at
+/// the end of the run).
 class VtkWriter final : public Observer {
  public:
   /// `dir` is the output folder; throws std::runtime_error if DIR/vtk
@@ -195,16 +196,24 @@ class VtkWriter final : public Observer {
 
  private:
   void frame(const Integrator& integrator);
+  /// Writes trajectory.pvd listing frames_.
+  void collection();
 
   std::string dir_;
   long every_;
   std::vector<std::pair<double, std::string>> frames_;  ///< (t, file relative to dir_)
+  std::size_t written_ = 0;  ///< frames listed by the last trajectory.pvd
   std::string error_;
 };
 
 /// Writes `text` to `path` (replacing it); throws std::runtime_error
 /// "cannot write <path>: <reason>".
 void write_text_file(const std::string& path, const std::string& text);
+
+/// The same, atomically: through `path`.<pid>.tmp renamed onto `path`, so a
+/// reader (or a process killed while writing) never sees half a file; the
+/// temporary file is removed when the write fails.
+void write_text_file_atomically(const std::string& path, const std::string& text);
 
 /// Creates the output folder `dir` (and its parents) if missing; throws
 /// std::runtime_error "cannot create output directory '<dir>': <reason>"

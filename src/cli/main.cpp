@@ -53,27 +53,17 @@
 #include "liebeam/synthesis.hpp"
 #include "liebeam/version.hpp"
 #include "liebeam/writers.hpp"
+#include "src/cli/errors.hpp"
 #include "src/cli/sweep.hpp"
 
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitInternal = 1;
-constexpr int kExitBadInput = 2;
-constexpr int kExitSolverFailure = 3;
-
-std::string one_line(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  while (!s.empty() && s.back() == ' ') s.pop_back();
-  return s;
-}
-
-int error(const std::string& message, int code) {
-  std::fflush(stdout);
-  std::cerr << "liebeam: error: " << one_line(message) << std::endl;
-  return code;
-}
+using liebeam_cli::error;
+using liebeam_cli::kExitBadInput;
+using liebeam_cli::kExitInternal;
+using liebeam_cli::kExitOk;
+using liebeam_cli::kExitSolverFailure;
+using liebeam_cli::one_line;
 
 /// Writes `text` to stdout and flushes; false (errno set) when that fails, e.g.
 /// a full disk or `> /dev/full`: the caller exits 1 saying so.

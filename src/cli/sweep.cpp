@@ -37,13 +37,14 @@
 
 #include "liebeam/config.hpp"
 #include "liebeam/json.hpp"
+#include "liebeam/writers.hpp"
+#include "src/cli/errors.hpp"
 
 namespace liebeam_cli {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kExitOk = 0, kExitInternal = 1, kExitBadInput = 2, kExitSolverFailure = 3;
 
 /// A bad sweep file or option (exit 2).
 struct SweepError : std::runtime_error {
@@ -381,21 +382,6 @@ std::optional<Row> row_from(const Json& j, const Row& fresh) {
   return r;
 }
 
-void write_file_atomically(const fs::path& p, const std::string& text) {
-  const fs::path tmp = p.string() + "." + std::to_string(getpid()) + ".tmp";  // ranks may share the folder
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error(p.string() + ": cannot write (" + std::strerror(errno) + ")");
-    }
-  }
-  fs::rename(tmp, p);
-}
-
 /// The last line of a file (a case's one-line error), without the prefix.
 std::string last_line(const fs::path& p) {
   std::ifstream in(p);
@@ -496,14 +482,6 @@ std::string table_json(const Sweep& s, const std::vector<Row>& rows) {
   return w.str();
 }
 
-int sweep_error(const std::string& message, int code) {
-  std::string m = message;
-  for (char& c : m)
-    if (c == '\n') c = ' ';
-  std::cerr << "liebeam: error: " << m << std::endl;
-  return code;
-}
-
 /// What a sweep will do: its cases, their rows, those still to run.
 struct Plan {
   Sweep sweep;
@@ -530,7 +508,7 @@ Plan make_plan(const SweepArgs& args) {
   plan.base = plan.sweep.base_path;
   if (plan.sweep.base_is_example) {
     plan.base = (plan.out / "base.toml").string();
-    write_file_atomically(plan.base, liebeam::example_config(plan.sweep.base_text_source));
+    liebeam::write_text_file_atomically(plan.base, liebeam::example_config(plan.sweep.base_text_source));
   }
   const Sweep& sweep = plan.sweep;
   const auto cases = cases_of(sweep);
@@ -604,7 +582,7 @@ pid_t start_case(const Plan& plan, const Row& r, const std::string& self, std::s
 /// The case ended: its row from the exit and its files, written to case.json.
 void end_case(const Plan& plan, Row* r, int status, const rusage& ru, double wall) {
   finish_row(r, status, ru, wall, plan.out / r->dir, plan.sweep.command);
-  write_file_atomically(plan.out / r->dir / "case.json", row_json(*r, plan.sweep));
+  liebeam::write_text_file_atomically((plan.out / r->dir / "case.json").string(), row_json(*r, plan.sweep));
 }
 
 void report_case(const SweepArgs& args, const Row& r, std::size_t done, std::size_t total) {
@@ -744,7 +722,7 @@ std::string run_mpi(Plan& plan, const SweepArgs& args, const std::string& self, 
 }  // namespace
 
 int run_sweep(const SweepArgs& args, const std::string& self) {
-  if (args.jobs < 0) return sweep_error("--jobs " + std::to_string(args.jobs) + " violates jobs >= 0", kExitBadInput);
+  if (args.jobs < 0) return error("--jobs " + std::to_string(args.jobs) + " violates jobs >= 0", kExitBadInput);
   const int jobs = args.jobs > 0 ? args.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int rank = 0, size = 1;
 #ifdef LIEBEAM_HAVE_MPI
@@ -785,7 +763,7 @@ int run_sweep(const SweepArgs& args, const std::string& self) {
     }
   }
 #endif
-  if (code != kExitOk) return rank == 0 || size == 1 ? sweep_error(message, code) : code;
+  if (code != kExitOk) return rank == 0 || size == 1 ? error(message, code) : code;
   if (!quiet_args.quiet) {
     char how[64];
     if (size > 1) std::snprintf(how, sizeof how, "on %d MPI ranks (%d workers)", size, size - 1);
@@ -800,14 +778,14 @@ int run_sweep(const SweepArgs& args, const std::string& self) {
   else
 #endif
     why = run_local(plan, quiet_args, self, jobs);
-  if (rank != 0) return why.empty() ? kExitOk : sweep_error(why, kExitInternal);
+  if (rank != 0) return why.empty() ? kExitOk : error(why, kExitInternal);
   try {
-    write_file_atomically(plan.out / "sweep.csv", table_csv(plan.sweep, plan.rows));
-    write_file_atomically(plan.out / "sweep.json", table_json(plan.sweep, plan.rows));
+    liebeam::write_text_file_atomically((plan.out / "sweep.csv").string(), table_csv(plan.sweep, plan.rows));
+    liebeam::write_text_file_atomically((plan.out / "sweep.json").string(), table_json(plan.sweep, plan.rows));
   } catch (const std::exception& e) {
-    return sweep_error(e.what(), kExitInternal);
+    return error(e.what(), kExitInternal);
   }
-  if (!why.empty()) return sweep_error(why, kExitInternal);
+  if (!why.empty()) return error(why, kExitInternal);
   const auto failed = std::count_if(plan.rows.begin(), plan.rows.end(), [](const Row& r) { return r.status != "ok"; });
   if (!args.quiet)
     std::fprintf(stderr, "liebeam: sweep: %zu cases, %ld ok, %ld failed; table in %s/sweep.csv\n", plan.rows.size(),
