@@ -19,10 +19,8 @@
 #include <cmath>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -112,14 +110,11 @@ Config load_config(const std::string& path_or_text, const std::optional<py::dict
   const bool is_text = path_or_text.find('\n') != std::string::npos ||
                        path_or_text.find('=') != std::string::npos;
   if (!is_text || fs::is_regular_file(path_or_text, ec)) {
-    std::ifstream in(path_or_text, std::ios::binary);
-    if (!in) throw py::value_error(path_or_text + ": cannot read the config file");
-    // At most one chunk past parse_config's 16 MiB limit (it refuses the
-    // size): a file that never ends (/dev/zero) is not read forever.
-    constexpr std::size_t kLimit = (std::size_t(16) << 20) + 1;
-    char buf[1 << 16];
-    while (c.text.size() <= kLimit && (in.read(buf, sizeof buf) || in.gcount() > 0))
-      c.text.append(buf, static_cast<std::size_t>(in.gcount()));
+    try {
+      c.text = liebeam::read_config_file(path_or_text);
+    } catch (const liebeam::ConfigError& e) {
+      throw py::value_error(e.what());
+    }
     c.source = path_or_text;
   } else {
     c.text = path_or_text;

@@ -1412,6 +1412,10 @@ SimulationConfig parse_config(std::string_view toml_text, const std::string& sou
 
 SimulationConfig load_config(const std::string& path, const std::vector<std::string>& overrides,
                              ConfigUse use) {
+  return parse_config(read_config_file(path), path, overrides, use);
+}
+
+std::string read_config_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot read config file");
   // Up to the limit: a device or a pipe that never ends (/dev/zero) is
@@ -1425,7 +1429,7 @@ SimulationConfig load_config(const std::string& path, const std::vector<std::str
                      " bytes (16 MiB, the limit of a config)");
   }
   if (in.bad()) fail(path, "error while reading config file");
-  return parse_config(text, path, overrides, use);
+  return text;
 }
 
 std::vector<std::string> example_names() {

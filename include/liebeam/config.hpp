@@ -75,7 +75,12 @@ SimulationConfig parse_config(std::string_view toml_text, const std::string& sou
                               const std::vector<std::string>& overrides = {},
                               ConfigUse use = ConfigUse::kSimulate);
 
-/// Reads and parses a file.
+/// The text of a config file, read up to the 16 MiB a config may have (a
+/// device or pipe that never ends is refused, not read forever). Throws
+/// ConfigError "<path>: …" when it cannot be read or is larger.
+std::string read_config_file(const std::string& path);
+
+/// Reads (read_config_file) and parses a file.
 SimulationConfig load_config(const std::string& path,
                              const std::vector<std::string>& overrides = {},
                              ConfigUse use = ConfigUse::kSimulate);
