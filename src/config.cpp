@@ -570,13 +570,34 @@ void check_used(const toml::table& t, const Schema& s, const std::string& path,
   }
 }
 
+/// The inputs of extreme magnitude of the config being built (build()).
+thread_local const std::vector<std::string>* t_extreme_inputs = nullptr;
+
 /// Runs a library validate() and turns std::invalid_argument into ConfigError.
+/// Its rules are on derived quantities (GJ, a load vector, …): the message
+/// then also names the inputs of extreme magnitude that may have made them.
 template <typename F>
 void library_check(const std::string& where, F&& f) {
   try {
     f();
   } catch (const std::invalid_argument& e) {
-    fail(where, e.what());
+    fail(where, e.what() + (t_extreme_inputs ? extreme_inputs_hint(*t_extreme_inputs) : ""));
+  }
+}
+
+/// "key = value" of every number in the tree with |x| ≥ kExtremeHigh or
+/// 0 < |x| ≤ kExtremeLow (arrays as key[i]).
+void collect_extreme(const toml::node& n, const std::string& key, std::vector<std::string>* out) {
+  if (const auto* t = n.as_table()) {
+    for (auto&& [k, v] : *t)
+      collect_extreme(v, key.empty() ? std::string(k.str()) : key + "." + std::string(k.str()), out);
+  } else if (const auto* a = n.as_array()) {
+    for (std::size_t i = 0; i < a->size(); ++i)
+      collect_extreme(*a->get(i), key + "[" + std::to_string(i) + "]", out);
+  } else if (auto x = n.value<double>(); x && n.is_number()) {
+    const double m = std::abs(*x);
+    if (m >= kExtremeHigh || (m > 0 && m <= kExtremeLow))
+      out->push_back(key + " = " + number_text(*x));
   }
 }
 
@@ -850,7 +871,8 @@ BeamProperties read_properties(const View& beam) {
     if (!material.present())
       fail(section.where(), "missing table [beam.material] (required with [beam.section])");
     const Section sec = read_section(section);  // section errors first, then material
-    p = BeamProperties::from_section(sec, read_material(material));
+    const Material mat = read_material(material);
+    library_check(section.where(), [&] { p = BeamProperties::from_section(sec, mat); });
   } else {
     if (!stiffness.present())
       fail(inertia.where(), "missing table [beam.stiffness] (required with [beam.inertia])");
@@ -1141,7 +1163,7 @@ StringSetup read_string(const View& str, BeamModel* model) {
     sec = Section::circle(0.5 * str.number_key("diameter"));
   }
   const Material m = read_material(str);
-  model->properties = BeamProperties::from_section(sec, m);
+  library_check(str.where(), [&] { model->properties = BeamProperties::from_section(sec, m); });
   library_check(str.where(), [&] { model->properties.validate(); });
   const double EA = model->properties.stiffness[3];
   const bool has_T = str.has("tension"), has_alpha = str.has("stretch");
@@ -1283,6 +1305,12 @@ AudioOptions read_audio(const View& v) {
 }
 
 SimulationConfig build(const toml::table& root, Context* ctx) {
+  std::vector<std::string> extreme;
+  collect_extreme(root, "", &extreme);
+  t_extreme_inputs = &extreme;
+  struct Reset {
+    ~Reset() { t_extreme_inputs = nullptr; }
+  } reset;
   const View top(&root, "", ctx, ctx->source);
   const View beam = top.table("beam");
   const View str = top.table("string");
@@ -1373,6 +1401,7 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
 
   library_check(ctx->source, [&] { cfg.model.validate(); });
   check_used(root, schema(), "", ctx);
+  cfg.extreme_inputs = std::move(extreme);
   return cfg;
 }
 
@@ -1408,6 +1437,17 @@ SimulationConfig parse_config(std::string_view toml_text, const std::string& sou
   Context ctx{source, {}, use};
   check_keys(root, schema(), "", &ctx);
   return build(root, &ctx);
+}
+
+std::string extreme_inputs_hint(const std::vector<std::string>& extreme) {
+  if (extreme.empty()) return {};
+  std::string out = " (inputs of extreme magnitude: ";
+  for (std::size_t i = 0; i < extreme.size() && i < 4; ++i) {
+    if (i) out += ", ";
+    out += extreme[i];
+  }
+  if (extreme.size() > 4) out += ", …";
+  return out + ")";
 }
 
 SimulationConfig load_config(const std::string& path, const std::vector<std::string>& overrides,

@@ -65,7 +65,7 @@ constexpr ConfigKey kKeys[] = {
     table("beam", "The beam's reference shape and section (or give [string] instead)."),
     choice("beam.shape", "\"straight\"", "straight|arc|nodes", "Reference shape."),
     positive("beam.length", "", "Length [m] (straight, arc). An arc takes two of length, radius, angle_deg (consistent if all three)."),
-    integer("beam.elements", "", "Element count (straight, arc).", 1, 1e7),
+    integer("beam.elements", "", "Element count (straight, arc); at most 1e5 (memory), `liebeam static` at most 1000 (its Jacobian is dense).", 1, 1e5),
     vector("beam.origin", "[0, 0, 0]", "First node (straight, arc)."),
     vector("beam.direction", "[1, 0, 0]", "Straight beams: the axis E₁ (normalised; not zero)."),
     positive("beam.radius", "", "Arc radius [m]."),
@@ -179,7 +179,7 @@ constexpr ConfigKey kKeys[] = {
     // ---------------------------------------------------------------- [string]
     table("string", "A prestressed string pinned at both ends (Bensoam & Roze eq. 19), instead of [beam] and [boundary]: reference straight and unstretched, length L0 = L/(1+α) along E₁; initial poses r = (1+α) X E₁, R = I."),
     positive("string.length", "", "L [m] between the pins (stretched)."),
-    integer("string.elements", "", "Element count.", 1, 1e7),
+    integer("string.elements", "", "Element count; at most 1e5 (memory), `liebeam static` and `modes` at most 1000 (their matrices are dense).", 1, 1e5),
     positive("string.diameter", "", "Round section of the unstretched reference [m] (or [string.section])."),
     positive("string.density", "", "ρ [kg/m³]."),
     positive("string.young", "", "E [Pa]."),

@@ -71,7 +71,7 @@ namespace {
 std::string failure_message(long step, const StepStatus& s) {
   std::ostringstream os;
   os.precision(3);
-  os << "step " << step << " did not converge";
+  os << "step " << step << (s.non_finite ? " left a non-finite state" : " did not converge");
   if (!s.message.empty()) os << ": " << s.message;
   return os.str();
 }
@@ -125,6 +125,33 @@ StepStatus Integrator::subdivide(double h, int depth) {
   return total;
 }
 
+void Integrator::check_state(StepStatus* s) const {
+  // x·0 is 0 for finite x and NaN otherwise: one pass without branches; the
+  // culprit is looked for only when the sum says there is one.
+  const std::vector<Se3>& g = poses();
+  const std::vector<Vector6>& xi = twists();
+  double probe = 0;
+  for (std::size_t a = 0; a < g.size(); ++a)
+    probe += (g[a].R.sum() + g[a].r.sum() + xi[a].sum()) * 0.0;
+  if (probe == 0) return;
+  for (std::size_t a = 0; a < g.size(); ++a) {
+    const char* what = !g[a].r.allFinite()   ? "position r"
+                       : !g[a].R.allFinite() ? "rotation R"
+                       : !xi[a].allFinite()  ? "twist ξ"
+                                             : nullptr;
+    if (!what) continue;
+    std::ostringstream os;
+    os.precision(4);
+    os << "the " << what << " of node " << a << " is not finite after the step to t = "
+       << time() + options_.dt << " s (the state is left as the step made it)";
+    s->converged = false;
+    s->non_finite = true;
+    s->worst_node = static_cast<int>(a);
+    s->message = os.str();
+    throw StepFailure(steps_, std::move(*s));
+  }
+}
+
 const StepStatus& Integrator::step() {
   StepStatus s = do_step(options_.dt);
   if (!s.converged && options_.max_subdivisions > 0 && supports_subdivision()) {
@@ -143,6 +170,7 @@ const StepStatus& Integrator::step() {
     s = std::move(sub);
   }
   if (!s.converged) throw StepFailure(steps_, std::move(s));
+  check_state(&s);
   ++steps_;
   last_status_ = std::move(s);
   return last_status_;

@@ -1,4 +1,5 @@
 #include "liebeam/modes.hpp"
+#include "liebeam/statics.hpp"
 
 #include <algorithm>
 #include <array>
@@ -103,6 +104,7 @@ const char* to_string(ModeKind k) {
 
 Linearisation linearise(const BeamModel& model, RetractionKind map, const std::vector<Se3>& g) {
   model.validate();
+  check_dense_size(model.elements(), "the linearised modes");
   if (!model.loads.empty())
     throw std::invalid_argument("modes: the model has " + std::to_string(model.loads.size()) +
                                 " load(s); the linearisation is about an unloaded equilibrium");

@@ -24,7 +24,38 @@ void EnergyMonitor::observe(const Integrator& integrator) {
   record(integrator);
 }
 
+namespace {
+/// RunStop (kNonFinite) unless every figure of `d` is finite.
+void check_finite(const Diagnostics& d, const Integrator& integrator) {
+  const double figures[] = {d.kinetic, d.potential, d.dissipated, d.external_work};
+  const char* names[] = {"kinetic energy", "potential energy", "dissipated energy",
+                         "external work"};
+  std::string what;
+  double value = 0;
+  for (int i = 0; i < 4 && what.empty(); ++i)
+    if (!std::isfinite(figures[i])) {
+      what = names[i];
+      value = figures[i];
+    }
+  for (int i = 0; i < 6 && what.empty(); ++i)
+    if (!std::isfinite(d.momentum[i])) {
+      what = i < 3 ? "angular momentum" : "linear momentum";
+      value = d.momentum[i];
+    }
+  if (!what.empty() || !std::isfinite(d.total())) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "the %s is %g at t = %.6g s (step %ld): the model's magnitudes overflow "
+                  "double precision",
+                  what.empty() ? "total energy" : what.c_str(), what.empty() ? d.total() : value,
+                  integrator.time(), integrator.steps());
+    throw RunStop(RunStop::Cause::kNonFinite, buf);
+  }
+}
+}  // namespace
+
 void EnergyMonitor::record(const Integrator& integrator) {
+  check_finite(last_, integrator);
   const long k = integrator.steps();
   const double err = std::abs(last_.total() - e0_);
   e_ref_ = std::max(e_ref_, std::abs(last_.kinetic + last_.potential));
@@ -74,11 +105,33 @@ RunResult run(Integrator& integrator, const RunOptions& options,
   using Clock = std::chrono::steady_clock;
   RunResult result;
   result.planned_steps = planned_steps(options.duration, integrator.options().dt);
-  for (Observer* o : observers) o->begin(integrator, result.planned_steps);
+  // An observer's RunStop: the run ends where it is (no exception leaves run()).
+  auto stopped = [&](const RunStop& s) {
+    if (s.cause() == RunStop::Cause::kOutput) {
+      result.output_error = s.what();
+    } else {
+      result.failed = true;
+      result.non_finite = true;
+      result.failure = s.what();
+      result.failed_step = integrator.steps();
+    }
+  };
+  bool stop = false;
+  try {
+    for (Observer* o : observers) o->begin(integrator, result.planned_steps);
+  } catch (const RunStop& s) {
+    stopped(s);
+    stop = true;
+  }
   const auto start = Clock::now();
   const std::clock_t cpu_start = std::clock();
   auto next_report = start + std::chrono::duration<double>(options.progress_interval);
-  for (long k = 0; k < result.planned_steps; ++k) {
+  auto next_flush = start + std::chrono::duration<double>(options.flush_interval);
+  for (long k = 0; k < result.planned_steps && !stop; ++k) {
+    if (options.stop_signal && *options.stop_signal) {
+      result.interrupted_by = *options.stop_signal;
+      break;
+    }
     try {
       const StepStatus& s = integrator.step();
       result.max_iterations = std::max(result.max_iterations, s.max_iterations);
@@ -90,19 +143,29 @@ RunResult run(Integrator& integrator, const RunOptions& options,
     } catch (const StepFailure& f) {
       result.failed = true;
       result.failure = f.what();
+      result.non_finite = f.status().non_finite;
       result.failed_step = f.step();
       result.max_residual = std::max(result.max_residual, f.status().max_residual);
       break;
     }
     ++result.steps;
-    for (Observer* o : observers) o->observe(integrator);
-    if (options.progress && (k & 63) == 0) {
-      const auto now = Clock::now();
-      if (now >= next_report) {
-        options.progress(result.steps, result.planned_steps,
-                         std::chrono::duration<double>(now - start).count());
-        next_report = now + std::chrono::duration<double>(options.progress_interval);
+    try {
+      for (Observer* o : observers) o->observe(integrator);
+      if ((k & 63) == 0) {
+        const auto now = Clock::now();
+        if (options.progress && now >= next_report) {
+          options.progress(result.steps, result.planned_steps,
+                           std::chrono::duration<double>(now - start).count());
+          next_report = now + std::chrono::duration<double>(options.progress_interval);
+        }
+        if (now >= next_flush) {
+          for (Observer* o : observers) o->flush();
+          next_flush = now + std::chrono::duration<double>(options.flush_interval);
+        }
       }
+    } catch (const RunStop& s) {
+      stopped(s);
+      break;
     }
   }
   result.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <sstream>
@@ -695,10 +696,22 @@ StaticResult drive(const Discretisation& d, const StaticOptions& o, std::vector<
 
 }  // namespace
 
+void check_dense_size(int elements, const char* what) {
+  if (elements <= kDenseMaxElements) return;
+  const double n = 6.0 * (elements + 1);
+  char buf[300];
+  std::snprintf(buf, sizeof buf,
+                "N = %d elements exceed the %d of %s (beam.elements or string.elements: its "
+                "matrices are dense, 6(N+1)² doubles = %.3g GB each)",
+                elements, kDenseMaxElements, what, 8 * n * n / 1e9);
+  throw std::invalid_argument(buf);
+}
+
 StaticResult solve_static(const BeamModel& model, const StaticOptions& options,
                           std::vector<Se3> initial) {
   options.validate();
   model.validate();
+  check_dense_size(model.elements(), "a static equilibrium");
   if (model.start_motion || model.end_motion)
     throw std::invalid_argument(
         "static equilibrium: a prescribed end motion (boundary.*_motion) is not supported; "

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
 #include <filesystem>
 #include <stdexcept>
 
@@ -22,15 +23,17 @@ namespace liebeam {
 namespace detail {
 
 namespace {
-constexpr size_t kBufferSize = size_t(1) << 20;  // 1 MiB: rows cost formatting only
+/// Rows are gathered here and handed to the OS whole: a killed run leaves
+/// complete lines. 256 KiB: rows then cost their formatting only.
+constexpr size_t kBufferSize = size_t(256) << 10;
 }
 
 OutputFile::OutputFile(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "wb");
   if (!file_)
     throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
-  buffer_ = std::make_unique<char[]>(kBufferSize);
-  std::setvbuf(file_, buffer_.get(), _IOFBF, kBufferSize);
+  std::setvbuf(file_, nullptr, _IONBF, 0);  // buffer_ is the only buffer
+  buffer_.reserve(kBufferSize);
 }
 
 OutputFile::~OutputFile() {
@@ -39,14 +42,29 @@ OutputFile::~OutputFile() {
 
 void OutputFile::write(const char* data, size_t size) {
   if (!file_ || !error_.empty()) return;
-  if (std::fwrite(data, 1, size, file_) != size)
+  if (buffer_.size() + size > kBufferSize) drain();
+  if (size > kBufferSize) {
+    put(data, size);
+    return;
+  }
+  buffer_.append(data, size);  // within the reserved capacity: no allocation
+}
+
+void OutputFile::put(const char* data, size_t size) {
+  if (error_.empty() && std::fwrite(data, 1, size, file_) != size)
     error_ = "error writing " + path_ + ": " + std::strerror(errno);
 }
 
-void OutputFile::flush() {
+void OutputFile::drain() {
   if (!file_) return;
-  if (std::fflush(file_) != 0 && error_.empty())
-    error_ = "error writing " + path_ + ": " + std::strerror(errno);
+  if (!buffer_.empty()) put(buffer_.data(), buffer_.size());
+  buffer_.clear();
+}
+
+void OutputFile::flush() { drain(); }
+
+void OutputFile::check() const {
+  if (!error_.empty()) throw RunStop(RunStop::Cause::kOutput, error_);
 }
 
 }  // namespace detail
@@ -83,10 +101,19 @@ EnergyCsvWriter::EnergyCsvWriter(const std::string& path, long every)
 void EnergyCsvWriter::begin(const Integrator& integrator, long) {
   file_.write(std::string(kHeader) + "\n");
   row(integrator);
+  file_.check();
 }
 
 void EnergyCsvWriter::observe(const Integrator& integrator) {
-  if (integrator.steps() % every_ == 0) row(integrator);
+  if (integrator.steps() % every_ == 0) {
+    row(integrator);
+    file_.check();
+  }
+}
+
+void EnergyCsvWriter::flush() {
+  file_.flush();
+  file_.check();
 }
 
 void EnergyCsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
@@ -116,10 +143,19 @@ TrajectoryCsvWriter::TrajectoryCsvWriter(const std::string& path, long every)
 void TrajectoryCsvWriter::begin(const Integrator& integrator, long) {
   file_.write(std::string(kHeader) + "\n");
   rows(integrator);
+  file_.check();
 }
 
 void TrajectoryCsvWriter::observe(const Integrator& integrator) {
-  if (integrator.steps() % every_ == 0) rows(integrator);
+  if (integrator.steps() % every_ == 0) {
+    rows(integrator);
+    file_.check();
+  }
+}
+
+void TrajectoryCsvWriter::flush() {
+  file_.flush();
+  file_.check();
 }
 
 void TrajectoryCsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
@@ -146,13 +182,26 @@ void TrajectoryCsvWriter::rows(const Integrator& integrator) {
 
 namespace {
 
+/// "ok", "failed" (a step, a non-finite quantity or an output) or "interrupted".
+const char* run_status(const RunResult& result) {
+  if (result.failed || !result.output_error.empty()) return "failed";
+  return result.interrupted_by ? "interrupted" : "ok";
+}
+
 /// The standard members of summary.json (an open block object in w).
 void summary_members(JsonWriter& w, const Integrator& integrator, const EnergyMonitor& monitor,
                      const RunResult& result, double duration, const std::string& status) {
   const IntegratorOptions& o = integrator.options();
   w.member("status", status);
   w.key("failure");
-  if (result.failed) w.value(result.failure); else w.null();
+  if (result.failed)
+    w.value(result.failure);
+  else if (!result.output_error.empty())
+    w.value(result.output_error);
+  else
+    w.null();
+  w.key("signal");
+  if (result.interrupted_by) w.value(result.interrupted_by); else w.null();
   w.member("scheme", to_string(o.scheme));
   w.member("map", to_string(o.map));
   w.member("elements", integrator.discretisation().elements());
@@ -207,7 +256,7 @@ std::string summary_json(const Integrator& integrator, const EnergyMonitor& moni
                          const RunResult& result, double duration) {
   JsonWriter w;
   w.begin_object();
-  summary_members(w, integrator, monitor, result, duration, result.failed ? "failed" : "ok");
+  summary_members(w, integrator, monitor, result, duration, run_status(result));
   w.end_object();
   return w.str();
 }
@@ -228,6 +277,7 @@ void SummaryJsonWriter::begin(const Integrator& integrator, long planned_steps) 
   summary_members(w, integrator, monitor_, provisional, duration_, "running");
   w.end_object();
   write(w.str());
+  if (!error_.empty()) throw RunStop(RunStop::Cause::kOutput, error_);
 }
 
 void SummaryJsonWriter::end(const Integrator& integrator, const RunResult& result) {
@@ -235,7 +285,7 @@ void SummaryJsonWriter::end(const Integrator& integrator, const RunResult& resul
   try {
     JsonWriter w;
     w.begin_object();
-    summary_members(w, integrator, monitor_, result, duration_, result.failed ? "failed" : "ok");
+    summary_members(w, integrator, monitor_, result, duration_, run_status(result));
     for (const auto& [key, write_value] : sections_) {
       section = key;
       w.key(key);
@@ -356,10 +406,16 @@ VtkWriter::VtkWriter(const std::string& dir, long every) : dir_(dir), every_(che
   if (ec) throw std::runtime_error("cannot create " + (std::filesystem::path(dir) / "vtk").string() + ": " + ec.message());
 }
 
-void VtkWriter::begin(const Integrator& integrator, long) { frame(integrator); }
+void VtkWriter::begin(const Integrator& integrator, long) {
+  frame(integrator);
+  if (!error_.empty()) throw RunStop(RunStop::Cause::kOutput, error_);
+}
 
 void VtkWriter::observe(const Integrator& integrator) {
-  if (integrator.steps() % every_ == 0) frame(integrator);
+  if (integrator.steps() % every_ == 0) {
+    frame(integrator);
+    if (!error_.empty()) throw RunStop(RunStop::Cause::kOutput, error_);
+  }
 }
 
 void VtkWriter::end(const Integrator&, const RunResult&) {
@@ -435,6 +491,33 @@ void ensure_output_dir(const std::string& dir) {
   if (ec || !std::filesystem::is_directory(dir))
     throw std::runtime_error("cannot create output directory '" + dir + "'" +
                              (ec ? ": " + ec.message() : std::string(": not a directory")));
+  // A folder that exists but takes no files (read-only, /proc): found here,
+  // before any work, by writing and removing a probe (root passes access()).
+  const std::string probe =
+      (std::filesystem::path(dir) / (".liebeam-probe-" + std::to_string(::getpid()))).string();
+  std::FILE* f = std::fopen(probe.c_str(), "wb");
+  if (!f)
+    throw std::runtime_error("cannot write in output directory '" + dir + "': " +
+                             std::strerror(errno));
+  std::fclose(f);
+  std::remove(probe.c_str());
+}
+
+std::vector<std::string> other_files(const std::string& dir, const std::vector<std::string>& outputs) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> out;
+  for (const char* sub : {"", "vtk"}) {
+    std::error_code ec;
+    const fs::path folder = fs::path(dir) / sub;
+    for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+      if (!it->is_regular_file(ec)) continue;
+      const std::string name = (fs::path(sub) / it->path().filename()).lexically_normal().string();
+      if (name.rfind(".liebeam-probe-", 0) == 0) continue;
+      if (std::find(outputs.begin(), outputs.end(), name) == outputs.end()) out.push_back(name);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace liebeam

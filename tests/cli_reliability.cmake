@@ -1,6 +1,8 @@
-# Reliability of the CLI (label cli; issue-13 defects): writes to stdout are
+# Reliability of the CLI (label cli): writes to stdout and to files are
 # checked, outputs cannot overwrite each other, long keys and values give
-# short messages fast.
+# short messages fast, non-finite numbers never reach a file, derived
+# quantities name the inputs that made them, limits are refused up front,
+# signals stop a run cleanly and a killed run leaves complete rows.
 
 if(TARGET liebeam_cli AND COMMAND liebeam_cli_test)
   liebeam_cli_test(stdout_full [=[
@@ -36,8 +38,8 @@ stderr_is_error 'audio.file = "synth.json" is the run.s synth.json'
 # The Ceres reference solver failing: one line of liebeam's, no glog lines
 # ("Logging before InitGoogleLogging()", "Terminating: …") before it.
 "$L" example steel-wire > "$D/wire.toml" || fail "example steel-wire"
-run 3 "$L" simulate "$D/wire.toml" --set initial.stretch=1e300 --set integrator.solver=ceres --set integrator.max_subdivisions=1 --out "$D/out"
-stderr_is_error "solver failure: step 0 did not converge"
+run 3 "$L" simulate "$D/wire.toml" --set initial.stretch=1e10 --set integrator.solver=ceres --set integrator.max_subdivisions=1 --out "$D/out"
+stderr_is_error "solver failure: step [0-9]+ did not converge"
 ]=])
 
   liebeam_cli_test(long_input_messages [=[
@@ -60,5 +62,128 @@ PY
 run 2 "$L" simulate "$D/long_value.toml"
 stderr_is_error 'integrator\.scheme = "xxx.*bytes….*must be one of "explicit", "implicit", "energy-momentum"'
 [ "$(wc -c < "$D/stderr")" -le 700 ] || fail "message of $(wc -c < "$D/stderr") bytes"
+]=])
+  liebeam_cli_test(non_finite_outputs [=[
+# Magnitudes that overflow double: exit 3 naming the quantity and the key,
+# and no file holds inf or nan (energy.csv had inf, with exit 0).
+no_inf() {
+  if grep -Eqil '(^|,)-?(inf|nan)' "$1"/*.csv; then fail "inf/nan in $(grep -Eil '(^|,)-?(inf|nan)' "$1"/*.csv)"; fi
+}
+"$L" example pinned-pendulum > "$D/p.toml" || fail "example"
+run 3 "$L" simulate "$D/p.toml" --set beam.length=1e300 --out "$D/a" --quiet
+stderr_is_error "non-finite result: the .* is inf at t = .*overflow.*inputs of extreme magnitude: beam.length = 1e\+300"
+no_inf "$D/a"
+grep -q '"status": "failed"' "$D/a/summary.json" || fail "summary.json not failed"
+"$L" example steel-wire > "$D/w.toml" || fail "example"
+run 3 "$L" simulate "$D/w.toml" --set initial.stretch=1e300 --out "$D/b" --quiet
+stderr_is_error "non-finite result: the potential energy is inf at t = 0 s .*initial.stretch = 1e\+300"
+no_inf "$D/b"
+[ "$(wc -l < "$D/b/energy.csv")" -le 1 ] || fail "energy.csv has rows after a non-finite start"
+]=])
+
+  liebeam_cli_test(derived_messages [=[
+# A derived quantity that vanishes or overflows names the input behind it.
+"$L" example guitar-string > "$D/g.toml" || fail "example"
+run 2 "$L" simulate "$D/g.toml" --set string.tension=1e-300 --out "$D/a" --quiet
+stderr_is_error "inputs of extreme magnitude: string.tension = 1e-300"
+run 2 "$L" synth "$D/g.toml" --set string.length=1e-300 --out "$D/a" --quiet
+stderr_is_error "inputs of extreme magnitude: string.length = 1e-300"
+"$L" example cantilever > "$D/r.toml" || fail "example"
+grep -q '^\[beam.section\]' "$D/r.toml" || fail "cantilever has no [beam.section]"
+run 2 "$L" static "$D/r.toml" --set beam.section.radius=1e-300 --out "$D/a" --quiet
+stderr_is_error "GJ = 0 .*inputs of extreme magnitude: beam.section.radius = 1e-300"
+]=])
+
+  liebeam_cli_test(size_limits [=[
+# Sizes refused before any memory is taken, naming the key or the limit.
+flying_beam
+run 2 "$L" simulate "$FB" --set beam.elements=10000000 --out "$D/a"
+stderr_is_error "beam.elements = 10000000 .*100000"
+run 2 "$L" static --set beam.elements=5000 --out "$D/a"
+stderr_is_error "N = 5000 elements exceed the 1000 of a static equilibrium"
+run 2 "$L" modes --set string.elements=5000 --out "$D/a"
+stderr_is_error "N = 5000 elements exceed the 1000 of (a static equilibrium|the linearised modes)"
+]=])
+
+  liebeam_cli_test(unwritable_output [=[
+# A folder that exists but takes no files is exit 2 in every subcommand,
+# before any work.
+[ -d /proc ] || { echo "no /proc: skipped"; exit 0; }
+for cmd in simulate static modes synth; do
+  run 2 "$L" $cmd --out /proc --quiet
+  stderr_is_error "cannot write in output directory '/proc'"
+done
+]=])
+
+  liebeam_cli_test(write_failure [=[
+# The first failed write stops the run: exit 1 naming the file and the
+# reason, the run short of its planned steps, no temporary file left.
+flying_beam
+mkdir -p "$D/out"
+ln -s /dev/full "$D/out/trajectory.csv"
+run 1 "$L" simulate "$FB" --set integrator.duration=100 --set beam.elements=40 --out "$D/out" --quiet
+stderr_is_error "error writing .*trajectory.csv: No space left on device; the run stopped at step [0-9]+$"
+steps=$(sed -n 's/.*the run stopped at step \([0-9]*\)$/\1/p' "$D/stderr")
+[ "$steps" -lt 100000 ] || fail "ran to the end ($steps steps) after a failed write"
+grep -q '"status": "failed"' "$D/out/summary.json" || fail "summary.json not failed"
+grep -q 'No space left on device' "$D/out/summary.json" || fail "summary.json does not say why"
+ls "$D/out" | grep -q 'tmp' && fail "temporary file left: $(ls "$D/out")"
+true
+]=])
+
+  liebeam_cli_test(stale_outputs [=[
+# A second run into the same folder: its VTK series replaces the first's,
+# and what it does not write is listed in summary.json.
+"$L" simulate --set audio.duration=0.002 --set output.vtk=true --set output.every=4 --out "$D/o" --quiet || fail "first run"
+[ -f "$D/o/sound.wav" ] || fail "no sound.wav"
+n1=$(ls "$D/o/vtk" | wc -l)
+flying_beam
+run 0 "$L" simulate "$FB" --set integrator.duration=0.0004 --set output.vtk=true --out "$D/o" --quiet
+n2=$(ls "$D/o/vtk" | wc -l)
+[ "$n2" -lt "$n1" ] && [ "$n2" -eq "$(grep -c '<DataSet' "$D/o/trajectory.pvd")" ] || fail "vtk: $n1 then $n2 frames, pvd lists $(grep -c '<DataSet' "$D/o/trajectory.pvd")"
+tr -d ' \n' < "$D/o/summary.json" | grep -q '"stale_files":\["sound.wav"\]' || fail "stale_files: $(grep -A2 stale "$D/o/summary.json")"
+]=])
+
+  liebeam_cli_test(signals [=[
+# SIGTERM and SIGINT stop a run cleanly: exit 143 / 130, summary.json
+# "interrupted", complete rows, a playable WAV of the sound so far.
+stop_with() {
+  local sig=$1 want=$2 dir="$D/$1"
+  "$L" simulate --set audio.duration=30 --out "$dir" --quiet 2> "$D/stderr" &
+  local pid=$!
+  local n=0
+  while [ ! -s "$dir/energy.csv" ] || [ "$(wc -l < "$dir/energy.csv")" -lt 3 ]; do
+    sleep 0.2; n=$((n + 1)); [ $n -lt 300 ] || { kill -9 $pid; fail "$sig: no rows after 60 s"; }
+  done
+  kill -$sig $pid
+  wait $pid
+  local rc=$?
+  [ "$rc" -eq "$want" ] || { cat "$D/stderr" >&2; fail "$sig: exit $rc, expected $want"; }
+  stderr_is_error "interrupted by SIG$sig at step [0-9]+ .*valid up to it"
+  grep -q '"status": "interrupted"' "$dir/summary.json" || fail "$sig: summary.json not interrupted"
+  local rows; rows=$(($(wc -l < "$dir/energy.csv") - 1))
+  csv_ok "$dir/energy.csv" 12 "$rows"
+  [ -s "$dir/sound.wav" ] || fail "$sig: no sound.wav"
+}
+stop_with TERM 143
+stop_with INT 130
+]=])
+
+  liebeam_cli_test(killed_run [=[
+# kill -9: the rows flushed about once a second are complete lines.
+"$L" simulate --set audio.duration=30 --out "$D/o" --quiet 2> /dev/null &
+pid=$!
+n=0
+while [ ! -s "$D/o/energy.csv" ] || [ "$(wc -l < "$D/o/energy.csv")" -lt 3 ]; do
+  sleep 0.2; n=$((n + 1)); [ $n -lt 300 ] || { kill -9 $pid; fail "no rows after 60 s"; }
+done
+sleep 1.3
+kill -9 $pid
+wait $pid 2> /dev/null
+for f in energy.csv trajectory.csv; do
+  [ "$(tail -c 1 "$D/o/$f" | od -An -c | tr -d ' ')" = '\n' ] || fail "$f: last line cut"
+done
+rows=$(($(wc -l < "$D/o/energy.csv") - 1))
+csv_ok "$D/o/energy.csv" 12 "$rows"
 ]=])
 endif()

@@ -417,7 +417,7 @@ TEST(ConfigErrors, ImpossibleValuesNameTheKey) {
   EXPECT_EQ(error_of(t1), at(t1, "length") + "beam.length = -1 violates length > 0");
   const std::string t2 = edit(kBase, "elements = 4", "elements = 0");
   EXPECT_EQ(error_of(t2),
-            at(t2, "elements") + "beam.elements = 0 violates 1 ≤ elements ≤ 10000000");
+            at(t2, "elements") + "beam.elements = 0 violates 1 ≤ elements ≤ 100000");
   const std::string t3 = edit(kBase, "dt = 1e-3", "dt = 0.0");
   EXPECT_EQ(error_of(t3), at(t3, "dt =") + "integrator.dt = 0 violates dt > 0");
   const std::string t4 = edit(kBase, "dt = 1e-3", "dt = -1e-3");

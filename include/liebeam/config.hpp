@@ -51,7 +51,21 @@ struct SimulationConfig {
   /// [synth]: options of `liebeam synth` (checked, and ignored, by the others).
   SynthOptions synth;
   std::optional<AudioOptions> audio;
+  /// "key = value" of the inputs of extreme magnitude (|x| ≥ kExtremeHigh
+  /// or 0 < |x| ≤ kExtremeLow), in file order: what a derived quantity that
+  /// overflows or vanishes came from (extreme_inputs_hint).
+  std::vector<std::string> extreme_inputs;
 };
+
+/// Bounds of extreme_inputs: no physical input of a beam or string comes
+/// near them, while products of such inputs leave double's range.
+inline constexpr double kExtremeHigh = 1e30;
+inline constexpr double kExtremeLow = 1e-30;
+
+/// " (inputs of extreme magnitude: beam.length = 1e+300)", or "" if there
+/// are none: appended to a message on a derived quantity (GJ = 0, an energy
+/// that is inf, an eigen-solver that failed) so that it names the keys.
+std::string extreme_inputs_hint(const std::vector<std::string>& extreme);
 
 /// What a config is read for. kSimulate (`liebeam simulate`) requires
 /// [integrator] with its duration (unless [audio] sets them); kStatic

@@ -118,6 +118,8 @@ struct StepStatus {
   int worst_node = -1;
   /// Wall time spent in the nonlinear solver(s) of this step [s].
   double solve_seconds = 0;
+  /// The step converged but its state is not finite (Integrator::step()).
+  bool non_finite = false;
   /// Empty when converged; otherwise says why, with the numbers.
   std::string message;
 };
@@ -156,8 +158,9 @@ class Integrator {
 
   /// Advances one step of options().dt. A coupled scheme whose solve fails
   /// subdivides the step (IntegratorOptions::max_subdivisions). Throws
-  /// StepFailure (state unchanged) if it still does not converge; never
-  /// continues silently.
+  /// StepFailure (state unchanged) if it still does not converge, and
+  /// StepFailure naming the node if the new state is not finite (state then
+  /// as the step left it, steps() not advanced); never continues silently.
   const StepStatus& step();
 
   /// Number of steps taken; time() = steps() · dt (plus the part of a
@@ -205,6 +208,9 @@ class Integrator {
   /// Two steps of h/2, each subdivided again if it fails, down to `depth`
   /// levels below options().dt.
   StepStatus subdivide(double h, int depth);
+  /// Throws StepFailure naming the node and the quantity if a pose or a
+  /// twist is not finite after a converged step (no output records one).
+  void check_state(StepStatus* s) const;
 
   Discretisation disc_;
   IntegratorOptions options_;

@@ -3,7 +3,9 @@
 /// Observers read an integrator after each step (energy, momentum, pickups,
 /// writers). They never know which scheme ran; the scheme never knows them.
 
+#include <csignal>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -15,9 +17,19 @@ namespace liebeam {
 struct RunResult {
   long steps = 0;              ///< steps taken
   long planned_steps = 0;      ///< steps the duration asked for
-  bool failed = false;         ///< a step did not converge
-  std::string failure;         ///< message of the failed step (with numbers)
+  /// A step did not converge, or the state or an observed quantity was not
+  /// finite (RunStop::Cause::kNonFinite).
+  bool failed = false;
+  std::string failure;         ///< message of the failure (with numbers)
   long failed_step = -1;       ///< index of the failed step, −1 if none
+  /// The failure is a quantity that is not finite (not a solve that failed).
+  bool non_finite = false;
+  /// An observer could not write its output (RunStop::Cause::kOutput): the
+  /// run stopped there; the message names the path and the reason.
+  std::string output_error;
+  /// The run stopped on RunOptions::stop_signal (e.g. SIGINT, SIGTERM):
+  /// the signal's number, 0 if none.
+  int interrupted_by = 0;
   double wall_seconds = 0;     ///< wall time of the stepping loop
   /// Process CPU time of the stepping loop (all threads; std::clock): on a
   /// shared machine the measure of the work, where wall time is not.
@@ -33,8 +45,25 @@ struct RunResult {
   double solve_seconds_per_step() const { return steps ? solve_seconds / steps : 0; }
 };
 
+/// Thrown by an observer's begin() or observe() to stop the run: run() ends
+/// the run there, calls every observer's end(), and reports it in RunResult
+/// (kOutput: output_error; kNonFinite: failed, failure).
+class RunStop : public std::runtime_error {
+ public:
+  enum class Cause {
+    kOutput,     ///< a write failed (full disk, a closed pipe, …)
+    kNonFinite,  ///< a quantity to be recorded is NaN or ±inf
+  };
+  RunStop(Cause cause, const std::string& message) : std::runtime_error(message), cause_(cause) {}
+  Cause cause() const { return cause_; }
+
+ private:
+  Cause cause_;
+};
+
 /// Receives the integrator before the first step, after every step, and at
-/// the end (also after a failure, so that files stay valid).
+/// the end (also after a failure, so that files stay valid). begin() and
+/// observe() may throw RunStop; end() never throws.
 class Observer {
  public:
   virtual ~Observer() = default;
@@ -44,10 +73,16 @@ class Observer {
   virtual void observe(const Integrator& integrator) = 0;
   /// Called once at the end, successful or not.
   virtual void end(const Integrator& integrator, const RunResult& result) = 0;
+  /// Hands what is buffered to the operating system, whole lines only, so
+  /// that a killed run leaves complete rows. run() calls it about every
+  /// RunOptions::flush_interval seconds. May throw RunStop (kOutput).
+  virtual void flush() {}
 };
 
 /// Energy and momentum statistics over a run (feeds summary.json and the
-/// invariant tests). Relative energy errors are |E_k − E_0| / E_ref with
+/// invariant tests). Throws RunStop (kNonFinite) from begin() / observe()
+/// when an energy or momentum is not finite (e.g. magnitudes that overflow
+/// double: a beam 1e300 m long), so that no output ever records one. Relative energy errors are |E_k − E_0| / E_ref with
 /// E_ref = max_k (K_k + V_k), the largest mechanical energy of the run
 /// (equal to |E_0| for a free system; meaningful also when E_0 = 0, e.g. a
 /// beam starting at rest under loads).
@@ -89,6 +124,12 @@ struct RunOptions {
   /// (steps done, planned steps, elapsed wall seconds); empty = silent.
   std::function<void(long, long, double)> progress;
   double progress_interval = 2.0;
+  /// Observer::flush() about every this many seconds of wall time.
+  double flush_interval = 1.0;
+  /// When set, read before every step: non-zero stops the run cleanly
+  /// (RunResult::interrupted_by = its value, observers' end() called). A
+  /// signal handler sets it (liebeam simulate: SIGINT, SIGTERM).
+  const volatile std::sig_atomic_t* stop_signal = nullptr;
 };
 
 /// The most steps a run may plan (1e12: years of CPU at a microsecond a step).
@@ -102,8 +143,10 @@ inline constexpr double kMaxSteps = 1e12;
 long planned_steps(double duration, double dt);
 
 /// Steps the integrator for options.duration, feeding the observers. A step
-/// that fails ends the run (result.failed, observers' end() still called);
-/// it is not an exception here so that callers can flush what they wrote.
+/// that fails, an observer's RunStop or options.stop_signal ends the run
+/// (result.failed / output_error / interrupted_by; observers' end() still
+/// called); none is an exception here so that callers can flush what they
+/// wrote.
 RunResult run(Integrator& integrator, const RunOptions& options,
               const std::vector<Observer*>& observers);
 

@@ -127,6 +127,15 @@ struct StaticResult {
   std::string message;
 };
 
+/// The most elements of the dense solvers: solve_static's Jacobian and the
+/// modes' matrices (linearise) are dense, 6(N+1) × 6(N+1) doubles (289 MB
+/// each at 1000 elements, 7.2 GB at 5000), factorised in O(N³).
+inline constexpr int kDenseMaxElements = 1000;
+
+/// Throws std::invalid_argument "N = 5000 elements exceed the 1000 of <what>
+/// (…)" above kDenseMaxElements: refused before any memory is taken.
+void check_dense_size(int elements, const char* what);
+
 /// Static equilibrium of `model` under its loads (see the file comment).
 /// `initial`: starting poses (empty: the reference shape); supported nodes are
 /// held at their initial poses. Throws std::invalid_argument for an invalid

@@ -4,14 +4,18 @@
 /// summary.json. They read the Integrator interface only (diagnostics(),
 /// poses(), options()) and never know which scheme ran.
 ///
-/// Files are block-buffered (1 MiB) so that the stepping loop pays only for
-/// the formatting; they are flushed in end(), which run() calls also after a
-/// failed step, so what was written stays a valid, complete CSV. Numbers are
-/// written with 17 significant digits ("%.17g": doubles round-trip exactly).
+/// CSV rows are gathered in a 256 KiB buffer so that the stepping loop pays
+/// only for the formatting, and handed to the OS whole lines at a time: when
+/// the buffer is full, at flush() (run() calls it about once a second) and
+/// in end(), which run() calls also after a failed or interrupted run. So
+/// what was written is a valid CSV of complete rows even after a kill -9.
+/// Numbers are written with 17 significant digits ("%.17g": doubles
+/// round-trip exactly).
 ///
-/// A writer never throws from observe() or end(): an I/O error is remembered
-/// and reported by ok() / error() (the constructor throws std::runtime_error
-/// when the file cannot be opened).
+/// The first failed write (full disk, closed pipe) throws RunStop (kOutput,
+/// "error writing <path>: <reason>") from begin(), observe() or flush(), which
+/// stops the run; end() never throws, and ok() / error() report it too. The
+/// constructors throw std::runtime_error when the file cannot be opened.
 
 #include <cstdio>
 #include <functional>
@@ -35,18 +39,24 @@ class OutputFile {
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
 
+  /// Appends whole lines (callers write line by line).
   void write(const char* data, size_t size);
   void write(const std::string& s) { write(s.data(), s.size()); }
-  /// Flushes to the OS; records an error if that fails.
+  /// Hands the buffered lines to the OS; records an error if that fails.
   void flush();
+  /// Throws RunStop (kOutput) with error() if a write has failed.
+  void check() const;
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
   const std::string& path() const { return path_; }
 
  private:
+  void put(const char* data, size_t size);
+  void drain();
+
   std::string path_;
-  std::FILE* file_ = nullptr;
-  std::unique_ptr<char[]> buffer_;
+  std::FILE* file_ = nullptr;  // unbuffered: buffer_ holds whole lines
+  std::string buffer_;
   std::string error_;
 };
 }  // namespace detail
@@ -70,6 +80,7 @@ class EnergyCsvWriter final : public Observer {
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator& integrator, const RunResult& result) override;
+  void flush() override;
 
   long rows() const { return rows_; }
   bool ok() const { return file_.ok(); }
@@ -96,6 +107,7 @@ class TrajectoryCsvWriter final : public Observer {
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator& integrator, const RunResult& result) override;
+  void flush() override;
 
   bool ok() const { return file_.ok(); }
   const std::string& error() const { return file_.error(); }
@@ -110,7 +122,9 @@ class TrajectoryCsvWriter final : public Observer {
 /// summary.json of a run (JsonWriter: numbers with 17 significant digits,
 /// NaN and ±inf as null):
 /// <pre>
-/// { "status": "ok" | "failed", "failure": null | "message",
+/// { "status": "ok" | "failed" | "interrupted", "failure": null | "message"
+///   (a step that failed, a non-finite quantity, a failed write),
+///   "signal": null | the number of the signal that interrupted the run,
 ///   "scheme", "map", "elements", "nodes", "dt", "duration", "time",
 ///   "steps", "planned_steps", "wall_seconds", "cpu_seconds" (process CPU
 ///   time, all threads), "threads" (integrator.threads),
@@ -217,7 +231,14 @@ void write_text_file_atomically(const std::string& path, const std::string& text
 
 /// Creates the output folder `dir` (and its parents) if missing; throws
 /// std::runtime_error "cannot create output directory '<dir>': <reason>"
-/// when that fails or `dir` names something that is not a folder.
+/// when that fails or `dir` names something that is not a folder, and
+/// "cannot write in output directory '<dir>': <reason>" when a file cannot
+/// be created in it (every subcommand: exit 2, before any work).
 void ensure_output_dir(const std::string& dir);
+
+/// The regular files in `dir` and in `dir`/vtk (as "vtk/name") that are not
+/// in `outputs` (paths relative to `dir`), sorted: what an earlier run left
+/// that this one will not overwrite (summary.json "stale_files").
+std::vector<std::string> other_files(const std::string& dir, const std::vector<std::string>& outputs);
 
 }  // namespace liebeam

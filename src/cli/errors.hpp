@@ -12,6 +12,14 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitInternal = 1;      ///< I/O or internal error
 inline constexpr int kExitBadInput = 2;      ///< config, option, time step
 inline constexpr int kExitSolverFailure = 3;  ///< a step, an equilibrium, a sweep case
+/// A run stopped by a signal exits 128 + its number (130 SIGINT, 143 SIGTERM).
+
+/// x with 6 significant digits.
+inline std::string number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
 
 /// `s` on one line: newlines as spaces, no trailing blanks.
 inline std::string one_line(std::string s) {

@@ -21,6 +21,7 @@
 /// starting "liebeam: error: ".
 
 #include <malloc.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -71,6 +72,21 @@ bool write_stdout(const std::string& text) {
   std::cout << text;
   std::cout.flush();
   return static_cast<bool>(std::cout);
+}
+
+/// Set by SIGINT / SIGTERM during `simulate`: the run stops after its step.
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int signal) { g_stop_signal = signal; }
+
+/// SIGINT and SIGTERM stop the run cleanly once (a second one, the handler
+/// reset, kills as usual).
+void catch_stop_signals() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  action.sa_flags = SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
 }
 
 int stdout_error() { return error(std::string("cannot write to stdout: ") + std::strerror(errno), kExitInternal); }
@@ -176,12 +192,13 @@ int simulate(const SimulateArgs& args) {
 
   // Sound ([string] + [audio]): the excitation's loads, the losses and the
   // pluck's initial shape go into the model (excitation.hpp).
+  const std::string hint = liebeam::extreme_inputs_hint(cfg.extreme_inputs);
   std::unique_ptr<liebeam::NonlinearString> string;
   if (cfg.audio) {
     try {
       string = std::make_unique<liebeam::NonlinearString>(liebeam::make_nonlinear_string(cfg));
     } catch (const std::exception& e) {
-      return error(source + ": " + e.what(), kExitBadInput);
+      return error(source + ": " + e.what() + hint, kExitBadInput);
     }
     cfg.model = string->model;
     cfg.initial = string->initial;
@@ -202,7 +219,7 @@ int simulate(const SimulateArgs& args) {
   try {
     integrator = liebeam::make_integrator(cfg.model, cfg.initial, cfg.integrator);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what(), kExitBadInput);
+    return error(source + ": " + e.what() + hint, kExitBadInput);
   }
   // The step count, before any file is written ([audio] sets dt and duration).
   long planned = 0;
@@ -223,6 +240,22 @@ int simulate(const SimulateArgs& args) {
   } catch (const std::runtime_error& e) {
     return error(e.what(), kExitBadInput);
   }
+  // An earlier run's VTK series is replaced, not mixed with this one's; other
+  // files this run does not write are listed in summary.json ("stale_files").
+  {
+    std::error_code ec;
+    fs::remove(dir / "trajectory.pvd", ec);
+    for (fs::directory_iterator it(dir / "vtk", ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      if (name.rfind("step-", 0) == 0 && it->path().extension() == ".vtp") {
+        std::error_code rm;
+        fs::remove(it->path(), rm);
+      }
+    }
+  }
+  std::vector<std::string> outputs{"energy.csv", "trajectory.csv", "summary.json"};
+  if (cfg.audio) outputs.push_back(fs::path(cfg.audio->file).lexically_normal().string());
+  const std::vector<std::string> stale = liebeam::other_files(cfg.output.dir, outputs);
   std::unique_ptr<liebeam::EnergyCsvWriter> energy;
   std::unique_ptr<liebeam::TrajectoryCsvWriter> trajectory;
   try {
@@ -270,18 +303,29 @@ int simulate(const SimulateArgs& args) {
       liebeam::write_audio_report(w, *string, *cfg.audio, *driver, *recorder, scale, r.wall_seconds);
     });
   }
+  summary.add_section("stale_files", [&stale](liebeam::JsonWriter& w, const liebeam::RunResult&) {
+    w.begin_array();
+    for (const std::string& f : stale) w.value(f);
+    w.end_array();
+  });
   observers.push_back(&summary);
 
   Progress progress;
   liebeam::RunOptions options;
   options.duration = cfg.duration;
+  options.stop_signal = &g_stop_signal;
+  catch_stop_signals();
   if (!args.quiet)
     options.progress = [&progress](long done, long planned, double elapsed) {
       progress.report(done, planned, elapsed);
     };
   const liebeam::RunResult result = liebeam::run(*integrator, options, observers);
   progress.finish();
-  // The WAV (also after a failed step: the sound up to it).
+  // A failed write stopped the run: nothing more is written.
+  if (!result.output_error.empty())
+    return error(result.output_error + "; the run stopped at step " + std::to_string(result.steps),
+                 kExitInternal);
+  // The WAV (also after a failed or interrupted run: the sound up to it).
   if (recorder) {
     if (!wav_problem.empty()) return error(wav_path.string() + ": " + wav_problem, kExitInternal);
     try {
@@ -299,8 +343,18 @@ int simulate(const SimulateArgs& args) {
     if (!e->empty()) return error(*e, kExitInternal);
   if (vtk && !vtk->ok()) return error(vtk->error(), kExitInternal);
 
+  if (result.interrupted_by)
+    return error(std::string("interrupted by ") +
+                     (result.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM") + " at step " +
+                     std::to_string(result.steps) + " (t = " + liebeam_cli::number(integrator->time()) +
+                     " s); the files in " + cfg.output.dir + " are valid up to it",
+                 128 + result.interrupted_by);
+  if (result.failed && result.non_finite)
+    return error("non-finite result: " + result.failure + hint + "; the files in " +
+                     cfg.output.dir + " are valid up to step " + std::to_string(result.steps),
+                 kExitSolverFailure);
   if (result.failed)
-    return error("solver failure: " + result.failure + "; the files in " + cfg.output.dir +
+    return error("solver failure: " + result.failure + hint + "; the files in " + cfg.output.dir +
                      " are valid up to step " + std::to_string(result.steps) + "; " +
                      failure_hint(cfg.integrator),
                  kExitSolverFailure);
@@ -355,7 +409,8 @@ int static_equilibrium(const SimulateArgs& args) {
   try {
     result = liebeam::solve_static(cfg.model, cfg.statics, cfg.initial.poses);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what(), kExitBadInput);
+    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+                 kExitBadInput);
   }
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -376,7 +431,8 @@ int static_equilibrium(const SimulateArgs& args) {
     if (!write_stdout(json)) return stdout_error();
   }
   if (!result.converged)
-    return error("no static equilibrium: " + result.message + "; " + cfg.output.dir +
+    return error("no static equilibrium: " + result.message +
+                     liebeam::extreme_inputs_hint(cfg.extreme_inputs) + "; " + cfg.output.dir +
                      "/static.json has \"converged\": false",
                  kExitSolverFailure);
   if (result.stability == "unstable")  // shown also with --quiet: the result needs a look
@@ -417,9 +473,10 @@ int modes(const SimulateArgs& args, int count) {
   try {
     result = liebeam::config_modes(cfg, count);
   } catch (const liebeam::ModesFailure& e) {
-    return error(e.what(), kExitSolverFailure);
+    return error(e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs), kExitSolverFailure);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what(), kExitBadInput);
+    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+                 kExitBadInput);
   }
   std::optional<liebeam::StringClosedForms> cf;
   if (cfg.string)
@@ -491,9 +548,11 @@ int synth(const SimulateArgs& args) {
     basis = liebeam::modal_basis(cfg);
     synthesizer = std::make_unique<liebeam::ModalSynthesizer>(basis, excitation, audio);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what(), kExitBadInput);
+    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+                 kExitBadInput);
   } catch (const std::runtime_error& e) {  // force file, unstable equilibrium
-    return error(source + ": " + e.what(), kExitBadInput);
+    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+                 kExitBadInput);
   }
   const fs::path dir(cfg.output.dir);
   try {
@@ -505,7 +564,10 @@ int synth(const SimulateArgs& args) {
   const liebeam::SynthesisResult r = synthesizer->run();
   for (const auto& c : r.channels)
     for (double x : c)
-      if (!std::isfinite(x)) return error("synthesis produced a non-finite sample", kExitSolverFailure);
+      if (!std::isfinite(x))
+        return error("synthesis produced a non-finite sample" +
+                         liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+                     kExitSolverFailure);
   double scale = 1;
   try {
     scale = liebeam::wav_scale(r.channels, audio);
