@@ -96,10 +96,11 @@ long checked_every(long every) {
 // ------------------------------------------------------------------ energy.csv
 
 EnergyCsvWriter::EnergyCsvWriter(const std::string& path, long every)
-    : file_(path), every_(checked_every(every)) {}
+    : file_(path), every_(checked_every(every)) {
+  file_.write(std::string(kHeader) + "\n");  // here: a run stopped before begin() still has it
+}
 
 void EnergyCsvWriter::begin(const Integrator& integrator, long) {
-  file_.write(std::string(kHeader) + "\n");
   row(integrator);
   file_.check();
 }
@@ -138,10 +139,11 @@ void EnergyCsvWriter::row(const Integrator& integrator) {
 // ------------------------------------------------------------------ trajectory.csv
 
 TrajectoryCsvWriter::TrajectoryCsvWriter(const std::string& path, long every)
-    : file_(path), every_(checked_every(every)) {}
+    : file_(path), every_(checked_every(every)) {
+  file_.write(std::string(kHeader) + "\n");  // here: a run stopped before begin() still has it
+}
 
 void TrajectoryCsvWriter::begin(const Integrator& integrator, long) {
-  file_.write(std::string(kHeader) + "\n");
   rows(integrator);
   file_.check();
 }

@@ -78,7 +78,7 @@ grep -q '"status": "failed"' "$D/a/summary.json" || fail "summary.json not faile
 run 3 "$L" simulate "$D/w.toml" --set initial.stretch=1e300 --out "$D/b" --quiet
 stderr_is_error "non-finite result: the potential energy is inf at t = 0 s .*initial.stretch = 1e\+300"
 no_inf "$D/b"
-[ "$(wc -l < "$D/b/energy.csv")" -le 1 ] || fail "energy.csv has rows after a non-finite start"
+[ "$(cat "$D/b/energy.csv")" = "$HEADER" ] || fail "energy.csv is not its header alone after a non-finite start"
 ]=])
 
   liebeam_cli_test(derived_messages [=[
