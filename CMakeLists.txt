@@ -11,6 +11,13 @@ endif()
 option(LIEBEAM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LIEBEAM_BUILD_BENCH "Build the Google Benchmark binaries" ON)
 option(LIEBEAM_BUILD_CLI "Build the liebeam command-line tool" ON)
+# Sanitizers for every target, e.g. "address,undefined" (./dev test-sanitize,
+# .ci/run): any report aborts the test that made it.
+set(LIEBEAM_SANITIZE "" CACHE STRING "Sanitizers (-fsanitize=…) for every target; empty: none")
+if(LIEBEAM_SANITIZE)
+  add_compile_options(-fsanitize=${LIEBEAM_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${LIEBEAM_SANITIZE})
+endif()
 
 include(GNUInstallDirs)
 

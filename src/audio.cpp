@@ -1,10 +1,13 @@
 #include "liebeam/audio.hpp"
 
 #include <sndfile.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <numbers>
@@ -291,6 +294,52 @@ void write_wav(const std::string& path, const std::vector<std::vector<double>>& 
         static_cast<sf_count_t>(n))
       throw std::runtime_error(path + ": write failed: " + sf_strerror(f.get()));
   }
+}
+
+void write_wav_atomically(const std::string& path, const std::vector<std::vector<double>>& channels,
+                          int sample_rate, AudioOptions::SampleFormat format, double scale) {
+  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
+  try {
+    write_wav(tmp, channels, sample_rate, format, scale);
+  } catch (const std::runtime_error& e) {
+    std::remove(tmp.c_str());
+    std::string m = e.what();  // named after the file, not the temporary
+    if (m.rfind(tmp, 0) == 0) m = path + m.substr(tmp.size());
+    throw std::runtime_error(m);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot write WAV: " + why);
+  }
+}
+
+WavStream::WavStream(const std::string& path, int channels, int sample_rate) : path_(path) {
+  SF_INFO info{};
+  info.samplerate = sample_rate;
+  info.channels = channels;
+  info.format = SF_FORMAT_WAV | SF_FORMAT_FLOAT;
+  SNDFILE* f = sf_open(path.c_str(), SFM_WRITE, &info);
+  if (!f) throw std::runtime_error(path + ": cannot write WAV: " + sf_strerror(nullptr));
+  file_ = f;
+}
+
+WavStream::~WavStream() {
+  if (file_) sf_close(static_cast<SNDFILE*>(file_));
+}
+
+void WavStream::append(const std::vector<std::vector<double>>& channels, double scale) {
+  SNDFILE* f = static_cast<SNDFILE*>(file_);
+  const std::size_t end = channels.empty() ? 0 : channels.front().size();
+  if (end <= frames_) return;
+  block_.clear();
+  for (std::size_t i = frames_; i < end; ++i)
+    for (const auto& c : channels) block_.push_back(c[i] * scale);
+  const auto n = static_cast<sf_count_t>(end - frames_);
+  if (sf_writef_double(f, block_.data(), n) != n)
+    throw std::runtime_error(path_ + ": write failed: " + sf_strerror(f));
+  frames_ = end;
+  sf_command(f, SFC_UPDATE_HEADER_NOW, nullptr, 0);
 }
 
 WavData read_wav(const std::string& path) {

@@ -322,6 +322,38 @@ void AudioRecorder::observe(const Integrator& integrator) {
   }
 }
 
+void AudioRecorder::stream_to(const std::string& path) {
+  stream_ = std::make_unique<WavStream>(path, static_cast<int>(channels_.size()), audio_.sample_rate);
+  stream_scale_ = 0;
+}
+
+void AudioRecorder::flush() {
+  if (!stream_) return;
+  if (stream_scale_ == 0) {
+    const double peak = peak_of(channels_);
+    if (!std::isfinite(peak)) return;
+    if (!audio_.normalize)
+      stream_scale_ = audio_.gain;
+    else if (peak > 0)
+      stream_scale_ = std::pow(10.0, -1.0 / 20) / peak;
+    else
+      return;  // silence so far: the scale waits for a signal
+  }
+  try {
+    stream_->append(channels_, stream_scale_);
+  } catch (const std::runtime_error& e) {
+    throw RunStop(RunStop::Cause::kOutput, e.what());
+  }
+}
+
+void AudioRecorder::end(const Integrator&, const RunResult&) {
+  try {
+    flush();
+  } catch (const RunStop&) {
+    // the caller's final write reports the file
+  }
+}
+
 double AudioRecorder::write(const std::string& path) const {
   const double scale = wav_scale(channels_, audio_);
   write_wav(path, channels_, audio_.sample_rate, audio_.format, scale);

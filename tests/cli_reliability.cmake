@@ -169,8 +169,9 @@ stop_with TERM 143
 stop_with INT 130
 ]=])
 
-  liebeam_cli_test(killed_run [=[
-# kill -9: the rows flushed about once a second are complete lines.
+  liebeam_cli_test(killed_run "WAVCHECK='${_cli_dir}/liebeam_wav_check'\n" [=[
+# kill -9: the rows flushed about once a second are complete lines, and the
+# sound so far is a playable WAV (its header brought up to date each time).
 "$L" simulate --set audio.duration=30 --out "$D/o" --quiet 2> /dev/null &
 pid=$!
 n=0
@@ -185,5 +186,8 @@ for f in energy.csv trajectory.csv; do
 done
 rows=$(($(wc -l < "$D/o/energy.csv") - 1))
 csv_ok "$D/o/energy.csv" 12 "$rows"
+"$WAVCHECK" "$D/o/sound.wav" > "$D/wav" || fail "sound.wav unreadable after kill -9"
+read -r rate channels frames peak < "$D/wav"
+[ "$rate" -eq 44100 ] && [ "$frames" -gt 0 ] || fail "sound.wav after kill -9: $(cat "$D/wav")"
 ]=])
 endif()

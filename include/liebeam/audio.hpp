@@ -174,6 +174,38 @@ double wav_scale(const std::vector<std::vector<double>>& channels, const AudioOp
 void write_wav(const std::string& path, const std::vector<std::vector<double>>& channels,
                int sample_rate, AudioOptions::SampleFormat format, double scale);
 
+/// Writes the WAV as write_wav does, into a per-process temporary file
+/// renamed onto `path`: a reader (or a killed run) never sees half of it.
+void write_wav_atomically(const std::string& path, const std::vector<std::vector<double>>& channels,
+                          int sample_rate, AudioOptions::SampleFormat format, double scale);
+
+/// A WAV file written while the sound is produced: 32-bit float frames
+/// appended at a fixed scale, the header brought up to date at every
+/// append() (libsndfile's SFC_UPDATE_HEADER_NOW), so that the file is a
+/// playable WAV of the frames so far at any moment, a kill -9 included.
+class WavStream {
+ public:
+  /// Throws std::runtime_error naming the path when it cannot be created.
+  WavStream(const std::string& path, int channels, int sample_rate);
+  ~WavStream();
+  WavStream(const WavStream&) = delete;
+  WavStream& operator=(const WavStream&) = delete;
+
+  /// Appends frames [frames(), channels[0].size()) of `channels`, each
+  /// sample × scale, and updates the header. Throws std::runtime_error
+  /// naming the path when the write fails (a full disk).
+  void append(const std::vector<std::vector<double>>& channels, double scale);
+  /// Frames written so far.
+  std::size_t frames() const { return frames_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  void* file_ = nullptr;  // SNDFILE*
+  std::size_t frames_ = 0;
+  std::vector<double> block_;
+};
+
 /// A WAV file read back (for tests and tools): channels of samples as stored.
 struct WavData {
   int sample_rate = 0;

@@ -53,6 +53,7 @@
 ///   sound time-domain form in this model.
 
 #include <span>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -164,7 +165,20 @@ class AudioRecorder final : public Observer {
 
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
-  void end(const Integrator&, const RunResult&) override {}
+  /// With stream_to(): the frames not yet in the file (never throws).
+  void end(const Integrator&, const RunResult&) override;
+  /// With stream_to(): appends the frames recorded since the last flush;
+  /// throws RunStop (kOutput) when the write fails.
+  void flush() override;
+
+  /// Writes the sound to `path` while it is produced (WavStream: 32-bit
+  /// float, at the scale fixed by the first flush() with a signal: wav_scale
+  /// of the samples so far — with normalize their peak at −1 dBFS, later
+  /// samples may exceed it — or audio.gain), so that an interrupted or killed
+  /// run leaves a playable file. The caller rewrites it at the end with the
+  /// final scale and format (write_wav_atomically). Throws std::runtime_error
+  /// naming the path.
+  void stream_to(const std::string& path);
 
   /// The recorded quantity of channel c at the integrator's current state
   /// (what observe() accumulates).
@@ -183,6 +197,8 @@ class AudioRecorder final : public Observer {
   std::vector<double> sum_;
   int count_ = 0;
   std::vector<Vector6> eta_;  // scratch: strain of the last element
+  std::unique_ptr<WavStream> stream_;
+  double stream_scale_ = 0;  ///< 0 until the first flush with a signal
 };
 
 }  // namespace liebeam

@@ -290,6 +290,11 @@ int simulate(const SimulateArgs& args) {
       return error(source + ": " + e.what(), kExitBadInput);
     }
     recorder = std::make_unique<liebeam::AudioRecorder>(*string, *cfg.audio);
+    try {
+      recorder->stream_to(wav_path.string());
+    } catch (const std::runtime_error& e) {
+      return error(e.what(), kExitBadInput);
+    }
     observers.insert(observers.begin(), driver.get());
     observers.push_back(recorder.get());
     summary.add_section("audio", [&](liebeam::JsonWriter& w, const liebeam::RunResult& r) {
@@ -329,8 +334,8 @@ int simulate(const SimulateArgs& args) {
   if (recorder) {
     if (!wav_problem.empty()) return error(wav_path.string() + ": " + wav_problem, kExitInternal);
     try {
-      liebeam::write_wav(wav_path.string(), recorder->channels(), cfg.audio->sample_rate,
-                         cfg.audio->format, wav_scale);
+      liebeam::write_wav_atomically(wav_path.string(), recorder->channels(),
+                                    cfg.audio->sample_rate, cfg.audio->format, wav_scale);
     } catch (const std::exception& e) {
       return error(e.what(), kExitInternal);
     }
