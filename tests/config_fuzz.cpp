@@ -1,11 +1,14 @@
 /// @file config_fuzz.cpp
 /// A mutation fuzzer of liebeam's input path, in-process: each case takes a
 /// built-in example, applies one to three mutations (drop or duplicate a
-/// line; a value of the wrong type, an extreme number, NaN or ±inf; an array
+/// line; a number scaled by 0.5 … 2; a value of the wrong type, an extreme
+/// number, NaN or ±inf; an array
 /// one element short or long; an unknown table; non-UTF-8 bytes; truncation;
-/// deep nesting; a long key or string), parses it as `liebeam simulate`
-/// would, and takes three steps of what it describes (the string's driver
-/// and the energy monitor observing).
+/// deep nesting; a long key or string; a `--set` override of any key of the
+/// reference, at or past its bounds or of another type), reads it as the
+/// subcommand of the case would — `simulate` (seven cases in ten), `static`,
+/// `modes`, `synth` — and does its work: three steps (the string's driver
+/// and the energy monitor observing), the equilibrium, the modes, the sound.
 ///
 /// Every case must end as the CLI promises: accepted and run (exit 0), a
 /// ConfigError or std::invalid_argument (exit 2), a failed step or a
@@ -26,23 +29,33 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <fstream>
 #include <memory>
 #include <random>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <glog/logging.h>  // Ceres logs through glog: silenced, as in the CLI
+
 #include "liebeam/config.hpp"
 #include "liebeam/excitation.hpp"
 #include "liebeam/integrator.hpp"
+#include "liebeam/modes.hpp"
 #include "liebeam/observer.hpp"
+#include "liebeam/statics.hpp"
+#include "liebeam/synthesis.hpp"
 
 namespace {
 
 using Rng = std::mt19937_64;
+
+/// Elements of the examples in the fuzzer (coarse()).
+constexpr int kFuzzElements = 12;
 
 /// The case being run, for the crash and hang handlers (preformatted: they
 /// may only write(2)).
@@ -105,7 +118,23 @@ std::string mutate(const std::string& text, Rng& rng, std::string* log) {
   auto value_line = [&]() -> std::string* {
     return assigned.empty() ? nullptr : &lines[assigned[pick(rng, assigned.size())]];
   };
-  switch (pick(rng, 12)) {
+  switch (pick(rng, 14)) {
+    case 12:
+    case 13: {  // a number scaled by 0.5 … 2 (a config that should mostly run)
+      if (std::string* l = value_line()) {
+        const std::size_t eq = l->find('=');
+        char* end = nullptr;
+        const double x = std::strtod(l->c_str() + eq + 1, &end);
+        if (end != l->c_str() + eq + 1 && std::isfinite(x)) {
+          const double f = std::exp2(std::uniform_real_distribution<double>(-1, 1)(rng));
+          char buf[40];
+          std::snprintf(buf, sizeof buf, "%.17g", x * f);
+          *l = l->substr(0, eq + 1) + " " + buf;
+          *log += " scale " + *l + ";";
+        }
+      }
+      return join(lines);
+    }
     case 0:  // drop a line
       if (!lines.empty()) {
         const std::size_t i = pick(rng, lines.size());
@@ -211,14 +240,77 @@ std::string mutate(const std::string& text, Rng& rng, std::string* log) {
   }
 }
 
-/// What the CLI would exit with; throws std::logic_error-like failures up.
-int run_case(const std::string& text, const std::string& source) {
-  liebeam::SimulationConfig cfg;
+/// A `--set key=value` from the key reference: a key of every kind, at its
+/// bounds or past them, or a value of another type.
+std::string random_override(Rng& rng) {
+  const std::span<const liebeam::ConfigKey> keys = liebeam::config_keys();
+  const liebeam::ConfigKey& k = keys[pick(rng, keys.size())];
+  std::string value;
+  const double bound = pick(rng, 2) ? k.min : k.max;
+  if (pick(rng, 3) == 0 && std::isfinite(bound)) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", bound * (pick(rng, 2) ? 1 : 1 + 1e-9) + (pick(rng, 2) ? 0 : 1));
+    value = buf;
+  } else if (k.type == liebeam::ConfigKey::Type::kChoice && pick(rng, 2)) {
+    const auto choices = k.choices();
+    value = "\"" + std::string(choices[pick(rng, choices.size())]) + "\"";
+  } else {
+    value = kValues[pick(rng, std::size(kValues))];
+  }
+  return std::string(k.path) + "=" + value;
+}
+
+/// The subcommand a case goes through (as the CLI reads and runs its config).
+enum class Command { kSimulate, kStatic, kModes, kSynth };
+const char* name(Command c) {
+  switch (c) {
+    case Command::kSimulate: return "simulate";
+    case Command::kStatic: return "static";
+    case Command::kModes: return "modes";
+    case Command::kSynth: return "synth";
+  }
+  return "?";
+}
+
+/// What `liebeam static`, `modes` or `synth` would exit with.
+int run_other(Command command, const liebeam::SimulationConfig& cfg) {
   try {
-    cfg = liebeam::parse_config(text, source, {}, liebeam::ConfigUse::kSimulate);
+    if (command == Command::kStatic) {
+      if (cfg.model.elements() > 2 * kFuzzElements) return 0;
+      return liebeam::solve_static(cfg.model, cfg.statics, cfg.initial.poses).converged ? 0 : 3;
+    }
+    if (command == Command::kModes) {
+      liebeam::config_modes(cfg, 6);
+      return 0;
+    }
+    const liebeam::ModalBasis basis = liebeam::modal_basis(cfg);
+    liebeam::ModalSynthesizer synthesizer(basis, *cfg.excitation, *cfg.audio);
+    for (const auto& c : synthesizer.run().channels)
+      for (double x : c)
+        if (!std::isfinite(x)) return 3;
+    return 0;
+  } catch (const liebeam::ModesFailure&) {
+    return 3;
+  } catch (const std::invalid_argument&) {
+    return 2;
+  } catch (const std::runtime_error&) {  // force file, unstable equilibrium (the CLI: exit 2)
+    return 2;
+  }
+}
+
+/// What the CLI would exit with; throws std::logic_error-like failures up.
+int run_case(const std::string& text, const std::string& source, Command command,
+             const std::vector<std::string>& overrides) {
+  liebeam::SimulationConfig cfg;
+  const liebeam::ConfigUse use = command == Command::kSimulate ? liebeam::ConfigUse::kSimulate
+                                 : command == Command::kSynth  ? liebeam::ConfigUse::kSynth
+                                                               : liebeam::ConfigUse::kStatic;
+  try {
+    cfg = liebeam::parse_config(text, source, overrides, use);
   } catch (const liebeam::ConfigError&) {
     return 2;
   }
+  if (command != Command::kSimulate) return run_other(command, cfg);
   try {
     std::unique_ptr<liebeam::NonlinearString> string;
     if (cfg.audio) {
@@ -251,7 +343,6 @@ int run_case(const std::string& text, const std::string& source) {
 /// The example on at most kFuzzElements elements ("elements = N" lines), so
 /// that a case costs milliseconds (a pluck's set-up solves a static
 /// deflection with a dense Jacobian: seconds at 100 elements).
-constexpr int kFuzzElements = 12;
 std::string coarse(const std::string& text) {
   std::vector<std::string> lines = lines_of(text);
   for (std::string& l : lines)
@@ -280,6 +371,9 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  FLAGS_logtostderr = true;
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  google::InitGoogleLogging(argv[0]);
   // The handler runs on its own stack: a stack overflow is reported too.
   static char alt_stack[1 << 16];
   stack_t ss{};
@@ -301,8 +395,21 @@ int main(int argc, char** argv) {
     const std::size_t e = pick(rng, texts.size());
     std::string log = names[e] + ":";
     std::string text = texts[e];
+    // Mostly simulate; static, modes and synth one case in ten each.
+    const std::size_t c = pick(rng, 10);
+    const Command command = c == 0 ? Command::kStatic : c == 1 ? Command::kModes
+                            : c == 2 ? Command::kSynth : Command::kSimulate;
+    log = std::string(name(command)) + " " + log;
     const std::size_t n = 1 + pick(rng, 3);
-    for (std::size_t m = 0; m < n; ++m) text = mutate(text, rng, &log);
+    std::vector<std::string> overrides;
+    for (std::size_t m = 0; m < n; ++m) {
+      if (pick(rng, 4) == 0) {  // a --set override instead of an edit of the text
+        overrides.push_back(random_override(rng));
+        log += " --set " + overrides.back() + ";";
+      } else {
+        text = mutate(text, rng, &log);
+      }
+    }
     if (log.size() > 160) log = log.substr(0, 160) + "…";
     std::snprintf(g_current, sizeof g_current, "case %ld (--seed %llu --case %ld): %s", k, seed, k,
                   log.c_str());
@@ -316,7 +423,7 @@ int main(int argc, char** argv) {
     int outcome = -1;
     std::string why;
     try {
-      outcome = run_case(text, "<case " + std::to_string(k) + ">");
+      outcome = run_case(text, "<case " + std::to_string(k) + ">", command, overrides);
     } catch (const std::exception& ex) {
       why = ex.what();
     } catch (...) {
