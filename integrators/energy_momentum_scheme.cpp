@@ -85,6 +85,14 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   bool supports_subdivision() const override { return true; }
   void save_state() override;
   void restore_state() override;
+  /// The Snapshot of save_state, the element frames recomputed from the
+  /// poses (the same call that made them: bit for bit).
+  void write_state(detail::ByteWriter& out) const override;
+  void read_state(detail::ByteReader& in) override;
+  void forget_solver_state() override {
+    kept_ = -1;
+    solver_->invalidate();
+  }
 
   // detail::CoupledSystem: the rows (3.4) in the tangent coordinates u_a of
   // ζ_a = ζ⁰_a ⊞ u_a (free: ζ⁰ + u; pinned: the rotational part; driven pin:
@@ -751,6 +759,40 @@ void EnergyMomentumScheme<Map>::restore_state() {
   history_ = s.history;
   kept_ = -1;
   solver_->invalidate();
+}
+
+template <typename Map>
+void EnergyMomentumScheme<Map>::write_state(detail::ByteWriter& out) const {
+  out.put(g_);
+  out.put(u_);
+  out.put(mu_);
+  out.put(xi_);
+  out.put(zeta_prev_);
+  out.put(zeta_prev2_);
+  out.put(load_now_);
+  for (double x : {h_prev_, h_prev2_, frame_h_, potential_, work_, dissipated_, driver_work_})
+    out.put(x);
+  out.put(static_cast<std::int64_t>(history_));
+}
+
+template <typename Map>
+void EnergyMomentumScheme<Map>::read_state(detail::ByteReader& in) {
+  in.get(&g_);
+  in.get(&u_);
+  in.get(&mu_);
+  in.get(&xi_);
+  in.get(&zeta_prev_);
+  in.get(&zeta_prev2_);
+  in.get(&load_now_);
+  for (double* x : {&h_prev_, &h_prev2_, &frame_h_, &potential_, &work_, &dissipated_, &driver_work_})
+    in.get(x);
+  std::int64_t history = 0;
+  in.get(&history);
+  history_ = history;
+  const Discretisation& d = discretisation();
+  for (int e = 0; e < d.elements(); ++e)
+    frames_[e] = detail::em::make_frame<Map>(d, e, relative_pose(e), frame_h_);
+  forget_solver_state();
 }
 
 template <typename Map>

@@ -1101,6 +1101,41 @@ Diagnostics ExplicitScheme<Map>::diagnostics() const {
   return out;
 }
 
+// The state a step reads: the poses and twists, the left momenta π⁻ and the
+// predictor's f, the element stresses and strain history (Kelvin–Voigt:
+// update_stress shifts it, so it is kept, not recomputed), the loads at t,
+// and the centred accumulators.
+template <typename Map>
+void ExplicitScheme<Map>::write_state(detail::ByteWriter& out) const {
+  out.put(g_);
+  out.put(xi_);
+  out.put(pi_minus_);
+  out.put(momentum_);
+  out.put(stress_left_);
+  out.put(stress_right_);
+  out.put(load_);
+  out.put(eta_prev_);
+  out.put(eta_);
+  out.put(lambda_v_);
+  for (double x : {potential_prev_, potential_, work_, work_prev_, dissipated_, driver_work_}) out.put(x);
+}
+
+template <typename Map>
+void ExplicitScheme<Map>::read_state(detail::ByteReader& in) {
+  in.get(&g_);
+  in.get(&xi_);
+  in.get(&pi_minus_);
+  in.get(&momentum_);
+  in.get(&stress_left_);
+  in.get(&stress_right_);
+  in.get(&load_);
+  in.get(&eta_prev_);
+  in.get(&eta_);
+  in.get(&lambda_v_);
+  for (double* x : {&potential_prev_, &potential_, &work_, &work_prev_, &dissipated_, &driver_work_})
+    in.get(x);
+}
+
 template <typename Map>
 void ExplicitScheme<Map>::refresh_loads() {
   const Discretisation& d = discretisation();

@@ -177,6 +177,8 @@ class ExplicitScheme final : public Integrator {
   /// h is always options().dt (no subdivision: the scheme is CFL-bounded).
   StepStatus do_step(double h) override;
   void refresh_loads() override;
+  void write_state(detail::ByteWriter& out) const override;
+  void read_state(detail::ByteReader& in) override;
   /// What a node solve hands to the commit: f = dτ⁻¹_{Δtξ}ᵀ𝕁ξ at the solution
   /// (without the damping term) and the step τ(Δtξ).
   struct NodeStep {

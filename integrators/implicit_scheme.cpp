@@ -542,6 +542,43 @@ void ImplicitScheme<Map>::restore_state() {
 }
 
 template <typename Map>
+void ImplicitScheme<Map>::write_state(detail::ByteWriter& out) const {
+  out.put(g_);
+  out.put(xi_);
+  out.put(p_);
+  out.put(strain_rate_);
+  out.put(load_);
+  out.put(p_scale_);
+  for (double x : {dissipated_, support_work_, potential_, work_, work_prev_}) out.put(x);
+  out.put(static_cast<std::uint8_t>(first_));
+}
+
+template <typename Map>
+void ImplicitScheme<Map>::read_state(detail::ByteReader& in) {
+  save_state();  // a Snapshot of the right sizes, then filled from the bytes
+  Snapshot& s = *snapshot_;
+  in.get(&s.g);
+  in.get(&s.xi);
+  in.get(&s.p);
+  in.get(&s.strain_rate);
+  in.get(&s.load);
+  in.get(&s.p_scale);
+  for (double* x : {&s.dissipated, &s.support_work, &s.potential, &s.work, &s.work_prev}) in.get(x);
+  std::uint8_t first = 0;
+  in.get(&first);
+  s.first = first != 0;
+  restore_state();
+}
+
+template <typename Map>
+void ImplicitScheme<Map>::forget_solver_state() {
+  // What restore_state() does beyond copying: the strains recomputed from g
+  // (bit for bit what a resumed run computes) and no kept Jacobian.
+  update_strains();
+  solver_->invalidate();
+}
+
+template <typename Map>
 Diagnostics ImplicitScheme<Map>::diagnostics() const {
   const Discretisation& d = discretisation();
   Diagnostics out;

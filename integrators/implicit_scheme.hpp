@@ -188,6 +188,11 @@ class ImplicitScheme final : public Integrator, private detail::CoupledSystem {
   bool supports_subdivision() const override { return true; }
   void save_state() override;
   void restore_state() override;
+  /// The Snapshot of save_state (restore_state also recomputes the strains
+  /// and drops the kept Jacobian).
+  void write_state(detail::ByteWriter& out) const override;
+  void read_state(detail::ByteReader& in) override;
+  void forget_solver_state() override;
 
   // detail::CoupledSystem: the rows (3.2) in the tangent coordinates u_a of
   // ξ_a = ξ⁰_a + u_a (free), (ω⁰ + u_ω, 0) (pinned), (ω⁰ + u_ω, v(ω⁰ + u_ω))

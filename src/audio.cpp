@@ -277,6 +277,9 @@ void write_wav(const std::string& path, const std::vector<std::vector<double>>& 
                 (format == AudioOptions::SampleFormat::kFloat ? SF_FORMAT_FLOAT : SF_FORMAT_PCM_24);
   std::unique_ptr<SNDFILE, int (*)(SNDFILE*)> f(sf_open(path.c_str(), SFM_WRITE, &info), sf_close);
   if (!f) throw std::runtime_error(path + ": cannot write WAV: " + sf_strerror(nullptr));
+  // No PEAK chunk: it carries the time of writing, and the same sound must
+  // give the same bytes (a resumed run's file is an uninterrupted one's).
+  sf_command(f.get(), SFC_SET_ADD_PEAK_CHUNK, nullptr, SF_FALSE);
   std::vector<double> frame_block;
   constexpr size_t kBlock = 4096;
   frame_block.reserve(kBlock * channels.size());
@@ -321,6 +324,7 @@ WavStream::WavStream(const std::string& path, int channels, int sample_rate) : p
   info.format = SF_FORMAT_WAV | SF_FORMAT_FLOAT;
   SNDFILE* f = sf_open(path.c_str(), SFM_WRITE, &info);
   if (!f) throw std::runtime_error(path + ": cannot write WAV: " + sf_strerror(nullptr));
+  sf_command(f, SFC_SET_ADD_PEAK_CHUNK, nullptr, SF_FALSE);  // as write_wav
   file_ = f;
 }
 

@@ -1141,6 +1141,7 @@ OutputOptions read_output(const View& v) {
   if (o.dir.empty()) v.violates("dir", "a non-empty path");
   o.every = v.integer_key("every");
   o.vtk = v.boolean_key("vtk");
+  o.checkpoint_every = v.integer_key("checkpoint_every");
   return o;
 }
 

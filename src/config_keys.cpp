@@ -168,6 +168,7 @@ constexpr ConfigKey kKeys[] = {
     table("output", "Where results go."),
     string("output.dir", "\"out\"", "Output folder (created if missing; not empty)."),
     integer("output.every", "1", "A CSV row every `every` steps.", 1, 1e12),
+    integer("output.checkpoint_every", "0", "simulate: every this many steps, DIR/checkpoint.bin (written atomically) from which `liebeam simulate --resume DIR` continues bit for bit; 0: none.", 0, 1e12),
     boolean("output.vtk", "false", "simulate: also a ParaView time series every `every` steps, trajectory.pvd of vtk/step-N.vtp poly-lines (node frames, velocities; strains and stresses per element)."),
     // ---------------------------------------------------------------- [static]
     table("static", "`liebeam static` (then [integrator] and its duration are optional)."),

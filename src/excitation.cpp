@@ -322,6 +322,36 @@ void AudioRecorder::observe(const Integrator& integrator) {
   }
 }
 
+void StringDriver::save_state(detail::ByteWriter& out) const {
+  for (double x : {y_, v_, w_, w_prev_, force_, step_force_, y_next_, v_next_, impulse_,
+                   felt_impulse_, max_force_, work_, first_contact_, last_contact_})
+    out.put(x);
+  out.put(velocities_);
+  out.put(viscous_);
+}
+
+void StringDriver::load_state(detail::ByteReader& in) {
+  for (double* x : {&y_, &v_, &w_, &w_prev_, &force_, &step_force_, &y_next_, &v_next_, &impulse_,
+                    &felt_impulse_, &max_force_, &work_, &first_contact_, &last_contact_})
+    in.get(x);
+  in.get(&velocities_);
+  in.get(&viscous_);
+}
+
+void AudioRecorder::save_state(detail::ByteWriter& out) const {
+  out.put(channels_);
+  out.put(sum_);
+  out.put(static_cast<std::int64_t>(count_));
+}
+
+void AudioRecorder::load_state(detail::ByteReader& in) {
+  in.get(&channels_);
+  in.get(&sum_);
+  std::int64_t count = 0;
+  in.get(&count);
+  count_ = static_cast<int>(count);
+}
+
 void AudioRecorder::stream_to(const std::string& path) {
   stream_ = std::make_unique<WavStream>(path, static_cast<int>(channels_.size()), audio_.sample_rate);
   stream_scale_ = 0;

@@ -176,6 +176,51 @@ const StepStatus& Integrator::step() {
   return last_status_;
 }
 
+namespace {
+constexpr const char* kCheckpointMagic = "liebeam-integrator-state-1";
+}
+
+std::string Integrator::checkpoint() {
+  detail::ByteWriter out;
+  out.put(std::string(kCheckpointMagic));
+  out.put(std::string(to_string(options_.scheme)) + "/" + to_string(options_.map));
+  out.put(static_cast<std::int64_t>(disc_.nodes()));
+  out.put(static_cast<std::int64_t>(steps_));
+  std::vector<Vector3> loads;
+  for (const Load& l : disc_.model().loads) loads.push_back(l.vector);
+  out.put(loads);
+  write_state(out);
+  forget_solver_state();  // as a resumed run starts: without a kept Jacobian
+  return out.bytes();
+}
+
+void Integrator::resume(std::string_view bytes) {
+  detail::ByteReader in(bytes);
+  std::string magic, scheme;
+  in.get(&magic);
+  if (magic != kCheckpointMagic) throw std::runtime_error("checkpoint: not an integrator state");
+  in.get(&scheme);
+  const std::string mine = std::string(to_string(options_.scheme)) + "/" + to_string(options_.map);
+  if (scheme != mine)
+    throw std::runtime_error("checkpoint: a state of the " + scheme + " scheme, not of " + mine);
+  std::int64_t nodes = 0, steps = 0;
+  in.get(&nodes);
+  in.get(&steps);
+  if (nodes != disc_.nodes())
+    throw std::runtime_error("checkpoint: " + std::to_string(nodes) + " nodes, the model has " +
+                             std::to_string(disc_.nodes()));
+  std::vector<Vector3> loads(disc_.model().loads.size());
+  in.get(&loads);
+  if (loads.size() != disc_.model().loads.size())
+    throw std::runtime_error("checkpoint: " + std::to_string(loads.size()) + " loads, the model has " +
+                             std::to_string(disc_.model().loads.size()));
+  for (std::size_t i = 0; i < loads.size(); ++i) disc_.set_load_vector(static_cast<int>(i), loads[i]);
+  steps_ = steps;
+  sub_time_ = 0;
+  read_state(in);
+  if (!in.done()) throw std::runtime_error("checkpoint: bytes left after the integrator state");
+}
+
 void Integrator::set_load_vector(int index, const Vector3& vector) {
   disc_.set_load_vector(index, vector);
   refresh_loads();

@@ -28,8 +28,8 @@ namespace {
 constexpr size_t kBufferSize = size_t(256) << 10;
 }
 
-OutputFile::OutputFile(const std::string& path) : path_(path) {
-  file_ = std::fopen(path.c_str(), "wb");
+OutputFile::OutputFile(const std::string& path, bool resume) : path_(path) {
+  file_ = std::fopen(path.c_str(), resume ? "ab" : "wb");
   if (!file_)
     throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
   std::setvbuf(file_, nullptr, _IONBF, 0);  // buffer_ is the only buffer
@@ -51,8 +51,18 @@ void OutputFile::write(const char* data, size_t size) {
 }
 
 void OutputFile::put(const char* data, size_t size) {
-  if (error_.empty() && std::fwrite(data, 1, size, file_) != size)
+  if (!error_.empty()) return;
+  if (std::fwrite(data, 1, size, file_) != size)
     error_ = "error writing " + path_ + ": " + std::strerror(errno);
+  else
+    written_ += size;
+}
+
+void OutputFile::truncate(std::uint64_t size) {
+  buffer_.clear();
+  if (::ftruncate(::fileno(file_), static_cast<off_t>(size)) != 0)
+    throw std::runtime_error("cannot resume " + path_ + ": " + std::strerror(errno));
+  written_ = size;  // "ab": the next writes land at the new end
 }
 
 void OutputFile::drain() {
@@ -95,9 +105,10 @@ long checked_every(long every) {
 
 // ------------------------------------------------------------------ energy.csv
 
-EnergyCsvWriter::EnergyCsvWriter(const std::string& path, long every)
-    : file_(path), every_(checked_every(every)) {
-  file_.write(std::string(kHeader) + "\n");  // here: a run stopped before begin() still has it
+EnergyCsvWriter::EnergyCsvWriter(const std::string& path, long every, bool resume)
+    : file_(path, resume), every_(checked_every(every)) {
+  // Here: a run stopped before begin() still has it.
+  if (!resume) file_.write(std::string(kHeader) + "\n");
 }
 
 void EnergyCsvWriter::begin(const Integrator& integrator, long) {
@@ -119,6 +130,20 @@ void EnergyCsvWriter::flush() {
 
 void EnergyCsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
 
+void EnergyCsvWriter::save_state(detail::ByteWriter& out) const {
+  out.put(file_.written());
+  out.put(static_cast<std::int64_t>(rows_));
+}
+
+void EnergyCsvWriter::load_state(detail::ByteReader& in) {
+  std::uint64_t size = 0;
+  std::int64_t rows = 0;
+  in.get(&size);
+  in.get(&rows);
+  file_.truncate(size);
+  rows_ = rows;
+}
+
 void EnergyCsvWriter::row(const Integrator& integrator) {
   const Diagnostics d = integrator.diagnostics();
   std::string line;
@@ -138,9 +163,10 @@ void EnergyCsvWriter::row(const Integrator& integrator) {
 
 // ------------------------------------------------------------------ trajectory.csv
 
-TrajectoryCsvWriter::TrajectoryCsvWriter(const std::string& path, long every)
-    : file_(path), every_(checked_every(every)) {
-  file_.write(std::string(kHeader) + "\n");  // here: a run stopped before begin() still has it
+TrajectoryCsvWriter::TrajectoryCsvWriter(const std::string& path, long every, bool resume)
+    : file_(path, resume), every_(checked_every(every)) {
+  // Here: a run stopped before begin() still has it.
+  if (!resume) file_.write(std::string(kHeader) + "\n");
 }
 
 void TrajectoryCsvWriter::begin(const Integrator& integrator, long) {
@@ -161,6 +187,14 @@ void TrajectoryCsvWriter::flush() {
 }
 
 void TrajectoryCsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
+
+void TrajectoryCsvWriter::save_state(detail::ByteWriter& out) const { out.put(file_.written()); }
+
+void TrajectoryCsvWriter::load_state(detail::ByteReader& in) {
+  std::uint64_t size = 0;
+  in.get(&size);
+  file_.truncate(size);
+}
 
 void TrajectoryCsvWriter::rows(const Integrator& integrator) {
   const std::vector<Se3>& g = integrator.poses();
@@ -424,6 +458,28 @@ void VtkWriter::end(const Integrator&, const RunResult&) {
   if (error_.empty() && frames_.size() != written_) collection();
 }
 
+void VtkWriter::save_state(detail::ByteWriter& out) const {
+  std::vector<double> times;
+  std::vector<std::string> files;
+  for (const auto& [t, f] : frames_) {
+    times.push_back(t);
+    files.push_back(f);
+  }
+  out.put(times);
+  out.put(files);
+}
+
+void VtkWriter::load_state(detail::ByteReader& in) {
+  std::vector<double> times;
+  std::vector<std::string> files;
+  in.get(&times);
+  in.get(&files);
+  if (times.size() != files.size()) throw std::runtime_error("checkpoint: VTK frames do not match");
+  frames_.clear();
+  for (std::size_t i = 0; i < times.size(); ++i) frames_.emplace_back(times[i], files[i]);
+  written_ = 0;  // trajectory.pvd is rewritten at the end
+}
+
 void VtkWriter::frame(const Integrator& integrator) {
   if (!error_.empty()) return;  // the first failure stops the series
   char name[40];
@@ -484,6 +540,26 @@ void write_text_file_atomically(const std::string& path, const std::string& text
   if (ec) {
     std::remove(tmp.c_str());
     throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  }
+}
+
+void write_file_durably(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
+  auto fail = [&](const char* what) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw std::runtime_error(std::string("cannot ") + what + " " + path + ": " + why);
+  };
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) fail("write");
+  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() &&
+                  std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  if (std::fclose(f) != 0 || !ok) fail("write");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("rename onto");
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  if (std::FILE* d = std::fopen(dir.empty() ? "." : dir.c_str(), "rb")) {
+    ::fsync(::fileno(d));  // the rename itself reaches the disk
+    std::fclose(d);
   }
 }
 

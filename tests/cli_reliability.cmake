@@ -190,4 +190,45 @@ csv_ok "$D/o/energy.csv" 12 "$rows"
 read -r rate channels frames peak < "$D/wav"
 [ "$rate" -eq 44100 ] && [ "$frames" -gt 0 ] || fail "sound.wav after kill -9: $(cat "$D/wav")"
 ]=])
+  liebeam_cli_test(resume_bitwise [=[
+# A run killed with -9 at a random moment after a checkpoint and resumed
+# ends with the files of an uninterrupted run, byte for byte (summary.json:
+# all but its times), for every scheme; the strike's hammer and the sound too.
+flying_beam
+"$L" example flying-spaghetti > "$D/fs.toml" || fail "example"
+case_() {  # NAME CONFIG ARGS...
+  local n=$1 c=$2; shift 2
+  "$L" simulate $c "$@" --out "$D/$n-u" --quiet || fail "$n: uninterrupted run"
+  "$L" simulate $c "$@" --out "$D/$n-k" --quiet 2> /dev/null &
+  local pid=$! waited=0
+  while [ ! -f "$D/$n-k/checkpoint.bin" ]; do
+    sleep 0.02; waited=$((waited + 1)); [ $waited -lt 3000 ] || { kill -9 $pid; fail "$n: no checkpoint"; }
+  done
+  local delay="0.$((RANDOM % 10))"
+  sleep "$delay"
+  kill -9 $pid 2> /dev/null
+  wait $pid 2> /dev/null
+  grep -q '"status": "running"' "$D/$n-k/summary.json" || fail "$n: the run ended before kill -9 (after ${delay} s): lengthen it"
+  "$L" simulate --resume "$D/$n-k" --quiet || fail "$n: resume (killed ${delay} s after the first checkpoint)"
+  for f in energy.csv trajectory.csv $( [ -f "$D/$n-u/sound.wav" ] && echo sound.wav ); do
+    cmp "$D/$n-u/$f" "$D/$n-k/$f" || fail "$n: $f differs after resume (killed ${delay} s after the first checkpoint)"
+  done
+  diff <(grep -Ev 'seconds|real_time_factor' "$D/$n-u/summary.json") \
+       <(grep -Ev 'seconds|real_time_factor' "$D/$n-k/summary.json") >&2 || fail "$n: summary.json differs"
+  echo "$n: bitwise after kill -9 ${delay} s after the first checkpoint"
+}
+case_ explicit "$FB" --set integrator.duration=400 --set output.every=10 --set output.checkpoint_every=4000
+case_ implicit "$D/fs.toml" --set integrator.scheme=implicit --set integrator.duration=150 --set output.every=10 --set output.checkpoint_every=5000
+case_ energy-momentum "$D/fs.toml" --set integrator.scheme=energy-momentum --set integrator.duration=120 --set output.every=10 --set output.checkpoint_every=5000
+case_ strike "" --set audio.duration=0.4 --set output.checkpoint_every=2000
+# Refused: a folder without a checkpoint, and --resume with a config.
+run 2 "$L" simulate --resume "$D"
+stderr_is_error "no checkpoint.bin there"
+run 2 "$L" simulate "$FB" --resume "$D/explicit-k"
+stderr_is_error "--resume DIR takes the config"
+# A cut checkpoint is refused, not half-read.
+head -c 100 "$D/explicit-k/checkpoint.bin" > "$D/cut.bin" && mv "$D/cut.bin" "$D/explicit-k/checkpoint.bin"
+run 2 "$L" simulate --resume "$D/explicit-k"
+stderr_is_error "checkpoint.bin: checkpoint: truncated"
+]=])
 endif()

@@ -796,6 +796,47 @@ const SchemeCase kEnergyMomentum{.scheme = Scheme::kEnergyMomentum,
                                  .centred_energy = false,
                                  .load_point = LoadPoint::kIncrement};
 
+// A checkpoint is the whole state: an integrator built afresh and resumed
+// from it takes the same steps, bit for bit, as the one that wrote it (damped,
+// loaded, with a load vector changed between steps as a hammer does). A
+// state of another mesh or scheme, or a cut one, is refused.
+TEST_P(SchemeConformance, ResumedFromACheckpointContinuesBitForBit) {
+  auto beam = random_curved_beam(5, 6, 1.0);
+  beam.model.damping = damping_of(2e-3, 0.05);
+  beam.model.loads.push_back(Load{Load::Kind::kForce, 3, Vector3(0.5, -1, 2), TimeProfile::constant()});
+  const double dt = any_dt(1e-3);
+  auto first = make_integrator(beam.model, beam.initial, options(dt));
+  for (int k = 0; k < 40; ++k) first->step();
+  first->set_load_vector(0, Vector3(-1, 0.25, 1));
+  const std::string bytes = first->checkpoint();
+  auto second = make_integrator(beam.model, beam.initial, options(dt));
+  second->resume(bytes);
+  ASSERT_EQ(second->steps(), first->steps());
+  for (int k = 0; k < 60; ++k) {
+    first->step();
+    second->step();
+  }
+  for (int a = 0; a < beam.model.nodes(); ++a) {
+    ASSERT_EQ(first->poses()[a].R, second->poses()[a].R) << "node " << a;
+    ASSERT_EQ(first->poses()[a].r, second->poses()[a].r) << "node " << a;
+    ASSERT_EQ(first->twists()[a], second->twists()[a]) << "node " << a;
+  }
+  const Diagnostics d1 = first->diagnostics(), d2 = second->diagnostics();
+  EXPECT_EQ(d1.kinetic, d2.kinetic);
+  EXPECT_EQ(d1.potential, d2.potential);
+  EXPECT_EQ(d1.dissipated, d2.dissipated);
+  EXPECT_EQ(d1.external_work, d2.external_work);
+  EXPECT_EQ(d1.momentum, d2.momentum);
+  EXPECT_GT(d1.dissipated, 0);  // the accumulators are part of what was resumed
+  EXPECT_NE(d1.external_work, 0);
+
+  auto coarse = random_curved_beam(5, 4, 1.0);
+  auto other = make_integrator(coarse.model, coarse.initial, options(dt));
+  EXPECT_THROW(other->resume(bytes), std::runtime_error);
+  EXPECT_THROW(second->resume(bytes.substr(0, bytes.size() / 2)), std::runtime_error);
+}
+
+
 INSTANTIATE_TEST_SUITE_P(Explicit, SchemeConformance, ::testing::ValuesIn(both_maps(kExplicit)), case_name);
 INSTANTIATE_TEST_SUITE_P(Implicit, SchemeConformance, ::testing::ValuesIn(both_maps(kImplicit)), case_name);
 INSTANTIATE_TEST_SUITE_P(EnergyMomentum, SchemeConformance, ::testing::ValuesIn(both_maps(kEnergyMomentum)),
@@ -803,3 +844,4 @@ INSTANTIATE_TEST_SUITE_P(EnergyMomentum, SchemeConformance, ::testing::ValuesIn(
 
 }  // namespace
 }  // namespace liebeam
+

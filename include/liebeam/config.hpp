@@ -27,6 +27,8 @@ struct OutputOptions {
   std::string dir = "out";  ///< output folder (created if missing)
   long every = 1;           ///< write a CSV row every `every` steps (≥ 1)
   bool vtk = false;         ///< also a ParaView series (VtkWriter, writers.hpp), every `every` steps
+  /// simulate: a checkpoint every this many steps (0: none; README "Long runs").
+  long checkpoint_every = 0;
 };
 
 /// A whole simulation, as read from a config file.

@@ -110,6 +110,10 @@ class StringDriver final : public Observer {
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator&, const RunResult&) override {}
+  /// The hammer's state and accumulators (the loads it set are the
+  /// integrator's checkpoint).
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
 
   // Hammer (strike), at the integrator's time():
   double hammer_position() const { return y_; }  ///< y along direction [m]
@@ -179,6 +183,10 @@ class AudioRecorder final : public Observer {
   /// final scale and format (write_wav_atomically). Throws std::runtime_error
   /// naming the path.
   void stream_to(const std::string& path);
+  /// The samples so far and the running oversampling sums (a resumed
+  /// stream_to() file is written again from its first frame).
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
 
   /// The recorded quantity of channel c at the integrator's current state
   /// (what observe() accumulates).

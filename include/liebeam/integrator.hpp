@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "liebeam/beam_model.hpp"
+#include "liebeam/detail/bytes.hpp"
 #include "liebeam/discretisation.hpp"
 #include "liebeam/retraction.hpp"
 
@@ -178,6 +179,18 @@ class Integrator {
   /// Energy and momentum at time().
   virtual Diagnostics diagnostics() const = 0;
 
+  /// The state after steps() steps, as bytes: what resume() needs to go on
+  /// from here (poses, twists, momenta, the predictor's history, the
+  /// accumulated work and dissipation, the load vectors). A coupled scheme
+  /// then drops its kept Jacobian, as a resumed one starts without it, so
+  /// that a run resumed from these bytes continues bit for bit as this one.
+  /// Call it between steps (liebeam simulate: [output] checkpoint_every).
+  std::string checkpoint();
+  /// Continues from a checkpoint() of an integrator built from the same
+  /// model, initial conditions and options. Throws std::runtime_error when
+  /// the bytes are cut or are another scheme's or another mesh's.
+  void resume(std::string_view bytes);
+
   /// Replaces the vector of model load `index` (BeamModel::loads order;
   /// Load::vector, its profile unchanged) from time() on: the next step
   /// j → j+1 takes both L(t_j) and L(t_{j+1}) with the new vector, in every
@@ -205,6 +218,13 @@ class Integrator {
   /// is rolled back to where it began).
   virtual void save_state() {}
   virtual void restore_state() {}
+  /// The scheme's state for checkpoint() / resume(): every member that the
+  /// next step reads and that is not fixed by construction; read_state()
+  /// also drops what the solver kept (it is then as after construction).
+  virtual void write_state(detail::ByteWriter& out) const = 0;
+  virtual void read_state(detail::ByteReader& in) = 0;
+  /// Drops what the solver keeps between steps (a factorised Jacobian).
+  virtual void forget_solver_state() {}
   /// Two steps of h/2, each subdivided again if it fails, down to `depth`
   /// levels below options().dt.
   StepStatus subdivide(double h, int depth);

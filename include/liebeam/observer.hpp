@@ -77,6 +77,12 @@ class Observer {
   /// that a killed run leaves complete rows. run() calls it about every
   /// RunOptions::flush_interval seconds. May throw RunStop (kOutput).
   virtual void flush() {}
+  /// What a checkpoint keeps of this observer (its accumulators, the rows
+  /// and the bytes it has written), and its restoration in a resumed run,
+  /// whose observers are built as the first run's were and get load_state()
+  /// instead of begin(). flush() has been called before save_state().
+  virtual void save_state(detail::ByteWriter&) const {}
+  virtual void load_state(detail::ByteReader&) {}
 };
 
 /// Energy and momentum statistics over a run (feeds summary.json and the
@@ -91,6 +97,8 @@ class EnergyMonitor final : public Observer {
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator& integrator, const RunResult& result) override;
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
 
   double initial_energy() const { return e0_; }
   double final_energy() const { return last_.total(); }
@@ -130,7 +138,16 @@ struct RunOptions {
   /// (RunResult::interrupted_by = its value, observers' end() called). A
   /// signal handler sets it (liebeam simulate: SIGINT, SIGTERM).
   const volatile std::sig_atomic_t* stop_signal = nullptr;
+  /// Every this many steps (0: never), after the observers have seen the
+  /// step and been flushed, `checkpoint` is called with the integrator and
+  /// the run's figures so far (liebeam simulate writes checkpoint.bin).
+  long checkpoint_every = 0;
+  std::function<void(Integrator&, const RunResult&)> checkpoint;
 };
+
+/// The figures of a RunResult that a checkpoint keeps (not the times).
+void save_run_result(const RunResult& r, detail::ByteWriter& out);
+void load_run_result(detail::ByteReader& in, RunResult* r);
 
 /// The most steps a run may plan (1e12: years of CPU at a microsecond a step).
 inline constexpr double kMaxSteps = 1e12;
@@ -149,5 +166,12 @@ long planned_steps(double duration, double dt);
 /// wrote.
 RunResult run(Integrator& integrator, const RunOptions& options,
               const std::vector<Observer*>& observers);
+
+/// run() continued from a checkpoint: the integrator resumed
+/// (Integrator::resume), the observers' load_state() done, `so_far` the
+/// figures saved with it. No begin(); steps from integrator.steps() to the
+/// planned count.
+RunResult run_resumed(Integrator& integrator, const RunOptions& options,
+                      const std::vector<Observer*>& observers, const RunResult& so_far);
 
 }  // namespace liebeam

@@ -17,6 +17,7 @@
 /// stops the run; end() never throws, and ok() / error() report it too. The
 /// constructors throw std::runtime_error when the file cannot be opened.
 
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <memory>
@@ -33,8 +34,9 @@ namespace detail {
 /// A buffered output file that remembers its first error.
 class OutputFile {
  public:
-  /// Opens `path` for writing; throws std::runtime_error "cannot write <path>: <reason>".
-  explicit OutputFile(const std::string& path);
+  /// Opens `path` for writing (resume: for appending, after truncate());
+  /// throws std::runtime_error "cannot write <path>: <reason>".
+  explicit OutputFile(const std::string& path, bool resume = false);
   ~OutputFile();
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
@@ -46,6 +48,11 @@ class OutputFile {
   void flush();
   /// Throws RunStop (kOutput) with error() if a write has failed.
   void check() const;
+  /// Bytes handed to the OS so far (after flush(): the file's size).
+  std::uint64_t written() const { return written_; }
+  /// Cuts the file to `size` bytes (a checkpoint's written()); the writes
+  /// that follow append there. Throws std::runtime_error.
+  void truncate(std::uint64_t size);
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
   const std::string& path() const { return path_; }
@@ -57,6 +64,7 @@ class OutputFile {
   std::string path_;
   std::FILE* file_ = nullptr;  // unbuffered: buffer_ holds whole lines
   std::string buffer_;
+  std::uint64_t written_ = 0;
   std::string error_;
 };
 }  // namespace detail
@@ -74,13 +82,16 @@ class EnergyCsvWriter final : public Observer {
       "t,kinetic,potential,dissipated,external_work,total,linear_x,linear_y,linear_z,angular_x,"
       "angular_y,angular_z";
 
-  /// `every` ≥ 1 (std::invalid_argument otherwise).
-  EnergyCsvWriter(const std::string& path, long every);
+  /// `every` ≥ 1 (std::invalid_argument otherwise). resume: the file is
+  /// appended to from the size load_state() restores (no header).
+  EnergyCsvWriter(const std::string& path, long every, bool resume = false);
 
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator& integrator, const RunResult& result) override;
   void flush() override;
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
 
   long rows() const { return rows_; }
   bool ok() const { return file_.ok(); }
@@ -102,12 +113,14 @@ class TrajectoryCsvWriter final : public Observer {
  public:
   static constexpr const char* kHeader = "t,node,x,y,z,rx,ry,rz";
 
-  TrajectoryCsvWriter(const std::string& path, long every);
+  TrajectoryCsvWriter(const std::string& path, long every, bool resume = false);
 
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator& integrator, const RunResult& result) override;
   void flush() override;
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
 
   bool ok() const { return file_.ok(); }
   const std::string& error() const { return file_.error(); }
@@ -204,6 +217,9 @@ class VtkWriter final : public Observer {
   void begin(const Integrator& integrator, long planned_steps) override;
   void observe(const Integrator& integrator) override;
   void end(const Integrator& integrator, const RunResult& result) override;
+  /// The frames listed so far (a resumed run rewrites the collection).
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
 
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
@@ -228,6 +244,11 @@ void write_text_file(const std::string& path, const std::string& text);
 /// reader (or a process killed while writing) never sees half a file; the
 /// temporary file is removed when the write fails.
 void write_text_file_atomically(const std::string& path, const std::string& text);
+
+/// Writes `bytes` to path durably: a per-process temporary file, fsync'd,
+/// renamed onto `path`, and the folder fsync'd; removed on failure. Throws
+/// std::runtime_error naming the path.
+void write_file_durably(const std::string& path, const std::string& bytes);
 
 /// Creates the output folder `dir` (and its parents) if missing; throws
 /// std::runtime_error "cannot create output directory '<dir>': <reason>"

@@ -32,6 +32,7 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <iterator>
 #include <fstream>
 #include <memory>
 #include <numbers>
@@ -133,7 +134,49 @@ struct SimulateArgs {
   std::string out;
   bool json = false;
   bool quiet = false;
+  std::string resume;  ///< simulate --resume DIR
 };
+
+/// DIR/checkpoint.bin: what `simulate --resume DIR` needs to go on bit for
+/// bit — the config as read (its text, source and --set overrides), the
+/// stale files listed at the start, the run's figures, the integrator's
+/// state and each observer's, in the order of the observer list.
+constexpr const char* kCheckpointFile = "checkpoint.bin";
+constexpr const char* kCheckpointMagic = "liebeam-checkpoint-1";
+
+struct Checkpoint {
+  std::string source, text;
+  std::vector<std::string> sets, stale;
+  liebeam::RunResult so_far;
+  std::string integrator;
+  std::vector<std::string> observers;
+};
+
+Checkpoint read_checkpoint(const std::string& dir) {
+  const std::string path = (std::filesystem::path(dir) / kCheckpointFile).string();
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot resume from " + dir + ": no " + kCheckpointFile +
+                                   " there (a run writes it with output.checkpoint_every > 0)");
+  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  liebeam::detail::ByteReader in(bytes);
+  Checkpoint c;
+  std::string magic;
+  try {
+    in.get(&magic);
+    if (magic != kCheckpointMagic) throw std::runtime_error("not a liebeam checkpoint");
+    in.get(&c.source);
+    in.get(&c.text);
+    in.get(&c.sets);
+    in.get(&c.stale);
+    liebeam::load_run_result(in, &c.so_far);
+    in.get(&c.integrator);
+    in.get(&c.observers);
+    if (!in.done()) throw std::runtime_error("bytes after its end");
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+  return c;
+}
 
 /// Reads a subcommand's config: the file, or the built-in example
 /// `default_example` when none is given (with `default_sets` applied before
@@ -183,12 +226,40 @@ std::string failure_hint(const liebeam::IntegratorOptions& o) {
 int simulate(const SimulateArgs& args) {
   namespace fs = std::filesystem;
 
-  // Config: a file, or the built-in default.
+  // Config: a file, the built-in default, or (--resume) the checkpoint's.
   liebeam::SimulationConfig cfg;
-  std::string source;
-  if (const int rc = read_config(args, liebeam::kDefaultExample, liebeam::ConfigUse::kSimulate,
-                                 &cfg, &source))
-    return rc;
+  std::string source, text;
+  std::vector<std::string> sets = args.sets;
+  std::optional<Checkpoint> resume;
+  try {
+    if (!args.resume.empty()) {
+      if (!args.config.empty() || !args.sets.empty() || !args.out.empty())
+        return error("--resume DIR takes the config, its --set overrides and the folder from "
+                     "DIR's checkpoint (give no CONFIG, --set or --out)",
+                     kExitBadInput);
+      try {
+        resume = read_checkpoint(args.resume);
+      } catch (const std::runtime_error& e) {
+        return error(e.what(), kExitBadInput);
+      }
+      source = resume->source;
+      text = resume->text;
+      sets = resume->sets;
+    } else if (args.config.empty()) {
+      source = std::string(liebeam::kDefaultExample) + " (built-in)";
+      text = liebeam::example_config(liebeam::kDefaultExample);
+    } else {
+      source = args.config;
+      text = liebeam::read_config_file(args.config);
+    }
+    cfg = liebeam::parse_config(text, source, sets, liebeam::ConfigUse::kSimulate);
+  } catch (const liebeam::ConfigError& e) {
+    return error(e.what(), kExitBadInput);
+  }
+  if (resume)
+    cfg.output.dir = args.resume;
+  else if (!args.out.empty())
+    cfg.output.dir = args.out;
 
   // Sound ([string] + [audio]): the excitation's loads, the losses and the
   // pluck's initial shape go into the model (excitation.hpp).
@@ -242,7 +313,7 @@ int simulate(const SimulateArgs& args) {
   }
   // An earlier run's VTK series is replaced, not mixed with this one's; other
   // files this run does not write are listed in summary.json ("stale_files").
-  {
+  if (!resume) {
     std::error_code ec;
     fs::remove(dir / "trajectory.pvd", ec);
     for (fs::directory_iterator it(dir / "vtk", ec), end; !ec && it != end; it.increment(ec)) {
@@ -253,16 +324,21 @@ int simulate(const SimulateArgs& args) {
       }
     }
   }
-  std::vector<std::string> outputs{"energy.csv", "trajectory.csv", "summary.json"};
+  std::vector<std::string> outputs{"energy.csv", "trajectory.csv", "summary.json", kCheckpointFile};
   if (cfg.audio) outputs.push_back(fs::path(cfg.audio->file).lexically_normal().string());
-  const std::vector<std::string> stale = liebeam::other_files(cfg.output.dir, outputs);
+  const std::vector<std::string> stale =
+      resume ? resume->stale : liebeam::other_files(cfg.output.dir, outputs);
+  if (!resume) {
+    std::error_code ec;
+    fs::remove(dir / kCheckpointFile, ec);  // an earlier run's: not this one's to resume
+  }
   std::unique_ptr<liebeam::EnergyCsvWriter> energy;
   std::unique_ptr<liebeam::TrajectoryCsvWriter> trajectory;
   try {
     energy = std::make_unique<liebeam::EnergyCsvWriter>((dir / "energy.csv").string(),
-                                                        cfg.output.every);
+                                                        cfg.output.every, resume.has_value());
     trajectory = std::make_unique<liebeam::TrajectoryCsvWriter>(
-        (dir / "trajectory.csv").string(), cfg.output.every);
+        (dir / "trajectory.csv").string(), cfg.output.every, resume.has_value());
   } catch (const std::runtime_error& e) {
     return error(e.what(), kExitBadInput);
   }
@@ -319,12 +395,54 @@ int simulate(const SimulateArgs& args) {
   liebeam::RunOptions options;
   options.duration = cfg.duration;
   options.stop_signal = &g_stop_signal;
+  options.checkpoint_every = cfg.output.checkpoint_every;
+  const std::string checkpoint_path = (dir / kCheckpointFile).string();
+  options.checkpoint = [&](liebeam::Integrator& in, const liebeam::RunResult& so_far) {
+    liebeam::detail::ByteWriter w;
+    w.put(std::string(kCheckpointMagic));
+    w.put(source);
+    w.put(text);
+    w.put(sets);
+    w.put(stale);
+    liebeam::save_run_result(so_far, w);
+    w.put(in.checkpoint());
+    std::vector<std::string> states;
+    for (const liebeam::Observer* o : observers) {
+      liebeam::detail::ByteWriter ow;
+      o->save_state(ow);
+      states.push_back(ow.bytes());
+    }
+    w.put(states);
+    try {
+      liebeam::write_file_durably(checkpoint_path, w.bytes());
+    } catch (const std::runtime_error& e) {
+      throw liebeam::RunStop(liebeam::RunStop::Cause::kOutput, e.what());
+    }
+  };
   catch_stop_signals();
   if (!args.quiet)
     options.progress = [&progress](long done, long planned, double elapsed) {
       progress.report(done, planned, elapsed);
     };
-  const liebeam::RunResult result = liebeam::run(*integrator, options, observers);
+  liebeam::RunResult result;
+  if (resume) {
+    try {
+      integrator->resume(resume->integrator);
+      if (resume->observers.size() != observers.size())
+        throw std::runtime_error("the checkpoint has " + std::to_string(resume->observers.size()) +
+                                 " observers' states, this run " + std::to_string(observers.size()));
+      for (std::size_t i = 0; i < observers.size(); ++i) {
+        liebeam::detail::ByteReader in(resume->observers[i]);
+        observers[i]->load_state(in);
+        if (!in.done()) throw std::runtime_error("an observer's state is longer than it reads");
+      }
+    } catch (const std::runtime_error& e) {
+      return error(checkpoint_path + ": cannot resume: " + e.what(), kExitBadInput);
+    }
+    result = liebeam::run_resumed(*integrator, options, observers, resume->so_far);
+  } else {
+    result = liebeam::run(*integrator, options, observers);
+  }
   progress.finish();
   // A failed write stopped the run: nothing more is written.
   if (!result.output_error.empty())
@@ -684,6 +802,10 @@ int run_cli(int argc, char** argv) {
                                                      std::string(liebeam::kDefaultExample) +
                                                      " example)");
   add_config_options(sim, &sim_args, "summary.json", "progress and no end report");
+  sim->add_option("--resume", sim_args.resume,
+                  "Continue the run in DIR from its checkpoint.bin ([output] checkpoint_every): "
+                  "the files end as an uninterrupted run's")
+      ->type_name("DIR");
 
   SimulateArgs static_args;
   CLI::App* stat = app.add_subcommand(
