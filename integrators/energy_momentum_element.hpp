@@ -445,9 +445,15 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
 /// The double kernel with every callee inlined into it (what the scheme
 /// runs: fewer calls and better scheduling of the fixed-size products). The
 /// Jet instantiations of the tests go without: flattened, they take many
-/// minutes to compile.
+/// minutes to compile; so does a sanitized build (over 20 minutes for this
+/// one function under -fsanitize=address), which therefore goes without too.
+#if defined(__SANITIZE_ADDRESS__)
+#define LIEBEAM_FLATTEN
+#else
+#define LIEBEAM_FLATTEN [[gnu::flatten]]
+#endif
 template <typename Map>
-[[gnu::flatten]] inline void element_kernel_inlined(const ElementFrame& f, const Vector6& za,
+LIEBEAM_FLATTEN inline void element_kernel_inlined(const ElementFrame& f, const Vector6& za,
                                                     const Vector6& zb, const NodeMaps<double>& ma,
                                                     const NodeMaps<double>& mb,
                                                     ElementTerms<double>* out, bool want_B,

@@ -258,6 +258,31 @@ class PyIntegrator {
   liebeam::Integrator& integrator() { return *integrator_; }
   const SimulationConfig& config() const { return cfg_; }
 
+  /// Integrator::checkpoint() and the string driver's state, as bytes.
+  py::bytes checkpoint() {
+    liebeam::detail::ByteWriter w, driver;
+    w.put(integrator_->checkpoint());
+    if (driver_) driver_->save_state(driver);
+    w.put(driver.bytes());
+    return py::bytes(w.bytes());
+  }
+  void resume(const std::string& bytes) {
+    try {
+      liebeam::detail::ByteReader in(bytes);
+      std::string state, driver;
+      in.get(&state);
+      in.get(&driver);
+      if (!in.done()) throw std::runtime_error("checkpoint: bytes after its end");
+      integrator_->resume(state);
+      if (driver_) {
+        liebeam::detail::ByteReader d(driver);
+        driver_->load_state(d);
+      }
+    } catch (const std::runtime_error& e) {
+      throw py::value_error(std::string("resume: ") + e.what());
+    }
+  }
+
   py::array_t<double> positions() const {
     const auto& g = integrator_->poses();
     py::array_t<double> out({static_cast<py::ssize_t>(g.size()), py::ssize_t(3)});
@@ -467,6 +492,12 @@ PYBIND11_MODULE(liebeam, m) {
       .def_property_readonly("dt", [](PyIntegrator& i) { return i.integrator().options().dt; })
       .def_property_readonly("scheme", [](PyIntegrator& i) { return std::string(liebeam::to_string(i.integrator().options().scheme)); })
       .def_property_readonly("nodes", [](PyIntegrator& i) { return i.integrator().discretisation().nodes(); })
+      .def("checkpoint", &PyIntegrator::checkpoint,
+           "The whole state as bytes (the scheme's and the string's excitation): resume() of "
+           "them continues bit for bit as this integrator does from here.")
+      .def("resume", &PyIntegrator::resume, py::arg("state"),
+           "Continues from checkpoint() bytes of an integrator of the same config. Raises "
+           "ValueError for another config's or cut bytes.")
       .def("positions", &PyIntegrator::positions, "Node positions r_a, (N+1) x 3 [m].")
       .def("rotations", &PyIntegrator::rotations, "Node frames R_a, (N+1) x 3 x 3.")
       .def("twists", [](PyIntegrator& i) { return vectors(i.integrator().twists()); },

@@ -13,7 +13,15 @@ if(TARGET liebeam_cli)
   file(MAKE_DIRECTORY ${_cli_dir})
 
   # ---------------------------------------------------------------- helpers
-  file(WRITE ${_cli_dir}/cli_lib.sh [=[
+  # SANITIZED=1 in a -fsanitize build (tests that time themselves shorten
+  # their runs; the MPI libraries' own leaks are not reported).
+  if(LIEBEAM_SANITIZE)
+    set(_sanitized 1)
+  else()
+    set(_sanitized 0)
+  endif()
+  file(WRITE ${_cli_dir}/cli_lib.sh "SANITIZED=${_sanitized}\n")
+  file(APPEND ${_cli_dir}/cli_lib.sh [=[
 # Sourced by every CLI test: $1 liebeam, $2 work dir, $3 cmake, $4 summary checker.
 set -u
 L="$1"; D="$2"; CMAKE="$3"; CHECK="$4"
@@ -121,10 +129,15 @@ endif()
       set(script "${script}${ARGV2}")  # ARGV2 whole: a script's ';' must not split it
     endif()
     file(WRITE ${file} ". '${_cli_dir}/cli_lib.sh'\n${script}\n")
+    # A sanitized build runs about 10× slower (./dev test-sanitize).
+    set(timeout 60)
+    if(LIEBEAM_SANITIZE)
+      set(timeout 600)
+    endif()
     add_test(NAME cli.${name}
              COMMAND ${LIEBEAM_BASH} ${file} $<TARGET_FILE:liebeam_cli> ${_cli_dir}/${name}
                      ${CMAKE_COMMAND} ${_cli_dir}/cli_check_summary.cmake)
-    set_tests_properties(cli.${name} PROPERTIES LABELS cli TIMEOUT 60)
+    set_tests_properties(cli.${name} PROPERTIES LABELS cli TIMEOUT ${timeout})
   endfunction()
 
   # ---------------------------------------------------------------- tests

@@ -217,10 +217,12 @@ case_() {  # NAME CONFIG ARGS...
        <(grep -Ev 'seconds|real_time_factor' "$D/$n-k/summary.json") >&2 || fail "$n: summary.json differs"
   echo "$n: bitwise after kill -9 ${delay} s after the first checkpoint"
 }
-case_ explicit "$FB" --set integrator.duration=400 --set output.every=10 --set output.checkpoint_every=4000
-case_ implicit "$D/fs.toml" --set integrator.scheme=implicit --set integrator.duration=150 --set output.every=10 --set output.checkpoint_every=5000
-case_ energy-momentum "$D/fs.toml" --set integrator.scheme=energy-momentum --set integrator.duration=120 --set output.every=10 --set output.checkpoint_every=5000
-case_ strike "" --set audio.duration=0.4 --set output.checkpoint_every=2000
+# Runs of 2–3 s (a tenth under the sanitizers, which are 10× slower).
+f=1 strike=0.4; [ "$SANITIZED" = 1 ] && f=10 strike=0.04
+case_ explicit "$FB" --set integrator.duration=$((400 / f)) --set output.every=10 --set output.checkpoint_every=$((4000 / f))
+case_ implicit "$D/fs.toml" --set integrator.scheme=implicit --set integrator.duration=$((150 / f)) --set output.every=10 --set output.checkpoint_every=$((5000 / f))
+case_ energy-momentum "$D/fs.toml" --set integrator.scheme=energy-momentum --set integrator.duration=$((120 / f)) --set output.every=10 --set output.checkpoint_every=$((5000 / f))
+case_ strike "" --set audio.duration=$strike --set output.checkpoint_every=$((2000 / f))
 # Refused: a folder without a checkpoint, and --resume with a config.
 run 2 "$L" simulate --resume "$D"
 stderr_is_error "no checkpoint.bin there"

@@ -102,6 +102,8 @@ printf '[sweep]\nbase = "flying-beam"\n[[sweep.parameter]]\nkey = "integrator.dt
 strip_times() { sed -e 's/"[^"]*"//g' -e "s#$D/[a-z0-9]*/base.toml#BASE#" "$1" | cut -d, -f1-14,17; }
 run 3 "$L" sweep "$D/study.toml" --jobs 1 --out "$D/local" --quiet
 root=""; [ "$(id -u)" -eq 0 ] && root="--allow-run-as-root"
+# Sanitized: OpenMPI's libraries leak at exit (not liebeam's to fix).
+[ "$SANITIZED" = 1 ] && export ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0"
 # mpirun exits with the code of the rank that failed (3: a case failed).
 run 3 "$MPIEXEC" $root --oversubscribe -n 2 "$L" sweep "$D/study.toml" --out "$D/mpi"
 grep -q "on 2 MPI ranks (1 workers)" "$D/stderr" || fail "not run on MPI ranks: $(head -3 "$D/stderr")"

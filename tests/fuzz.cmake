@@ -4,5 +4,10 @@
 add_executable(liebeam_config_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/config_fuzz.cpp)
 target_link_libraries(liebeam_config_fuzz PRIVATE liebeam::liebeam)
 target_compile_options(liebeam_config_fuzz PRIVATE ${LIEBEAM_WARNINGS})
-add_test(NAME fuzz.config COMMAND liebeam_config_fuzz --cases 10000)
+# Sanitized (about 6× slower): 3000 cases, the plain build runs the 10 000.
+set(_fuzz_cases 10000)
+if(LIEBEAM_SANITIZE)
+  set(_fuzz_cases 3000)
+endif()
+add_test(NAME fuzz.config COMMAND liebeam_config_fuzz --cases ${_fuzz_cases})
 set_tests_properties(fuzz.config PROPERTIES LABELS fuzz TIMEOUT 600)

@@ -86,12 +86,12 @@ class Observer {
 };
 
 /// Energy and momentum statistics over a run (feeds summary.json and the
-/// invariant tests). Throws RunStop (kNonFinite) from begin() / observe()
-/// when an energy or momentum is not finite (e.g. magnitudes that overflow
-/// double: a beam 1e300 m long), so that no output ever records one. Relative energy errors are |E_k − E_0| / E_ref with
+/// invariant tests). Relative energy errors are |E_k − E_0| / E_ref with
 /// E_ref = max_k (K_k + V_k), the largest mechanical energy of the run
 /// (equal to |E_0| for a free system; meaningful also when E_0 = 0, e.g. a
-/// beam starting at rest under loads).
+/// beam starting at rest under loads). Throws RunStop (kNonFinite) from
+/// begin() / observe() when an energy or momentum is not finite (magnitudes
+/// that overflow double: a beam 1e300 m long), so no output records one.
 class EnergyMonitor final : public Observer {
  public:
   void begin(const Integrator& integrator, long planned_steps) override;
@@ -140,7 +140,8 @@ struct RunOptions {
   const volatile std::sig_atomic_t* stop_signal = nullptr;
   /// Every this many steps (0: never), after the observers have seen the
   /// step and been flushed, `checkpoint` is called with the integrator and
-  /// the run's figures so far (liebeam simulate writes checkpoint.bin).
+  /// the run's figures so far (liebeam simulate writes checkpoint.bin); it
+  /// may throw RunStop (kOutput) to stop the run.
   long checkpoint_every = 0;
   std::function<void(Integrator&, const RunResult&)> checkpoint;
 };

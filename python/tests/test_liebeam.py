@@ -160,6 +160,28 @@ def test_a_struck_string_config_is_struck_by_its_hammer():
     assert np.abs(integ.positions()[:, 1:]).max() > 1e-5
 
 
+@pytest.mark.parametrize("config", ["flying-beam", "piano-c4"])
+def test_a_resumed_checkpoint_continues_bit_for_bit(config):
+    """A new integrator of the same config, resumed from checkpoint(), takes
+    the same steps to the last bit (the struck string: its hammer too)."""
+    cfg = flying() if config == "flying-beam" else liebeam.load_config(
+        liebeam.example("piano-c4"), overrides={"audio.duration": 0.01})
+    first = liebeam.make_integrator(cfg)
+    first.step(60)  # the hammer is on the string
+    state = first.checkpoint()
+    second = liebeam.make_integrator(cfg)
+    second.resume(state)
+    assert second.steps == first.steps
+    first.step(80)
+    second.step(80)
+    assert np.array_equal(first.positions(), second.positions())
+    assert np.array_equal(first.twists(), second.twists())
+    assert first.energy() == second.energy()
+    assert np.abs(first.positions() - liebeam.make_integrator(cfg).positions()).max() > 0
+    with pytest.raises(ValueError, match="resume: checkpoint: truncated"):
+        second.resume(state[: len(state) // 2])
+
+
 def test_bad_input_raises_value_error_naming_the_key():
     with pytest.raises(ValueError, match=r"beam\.lenght.*did you mean 'beam\.length'"):
         flying({"beam.lenght": 3})
