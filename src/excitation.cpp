@@ -339,13 +339,20 @@ void StringDriver::load_state(detail::ByteReader& in) {
 }
 
 void AudioRecorder::save_state(detail::ByteWriter& out) const {
+  // The capacity begin() reserved (the run's samples): a resumed recorder
+  // reserves it too and does not allocate while stepping.
+  out.put(static_cast<std::uint64_t>(channels_.empty() ? 0 : channels_.front().capacity()));
   out.put(channels_);
   out.put(sum_);
   out.put(static_cast<std::int64_t>(count_));
 }
 
 void AudioRecorder::load_state(detail::ByteReader& in) {
+  std::uint64_t capacity = 0;
+  in.get(&capacity);
+  if (capacity > (std::uint64_t(1) << 32)) throw std::runtime_error("checkpoint: implausible sample count");
   in.get(&channels_);
+  for (auto& ch : channels_) ch.reserve(std::max<std::size_t>(capacity, ch.size()));
   in.get(&sum_);
   std::int64_t count = 0;
   in.get(&count);
