@@ -1,13 +1,11 @@
 #include "liebeam/audio.hpp"
+#include "liebeam/writers.hpp"  // write_file_atomically
 
 #include <sndfile.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <memory>
 #include <numbers>
@@ -301,20 +299,15 @@ void write_wav(const std::string& path, const std::vector<std::vector<double>>& 
 
 void write_wav_atomically(const std::string& path, const std::vector<std::vector<double>>& channels,
                           int sample_rate, AudioOptions::SampleFormat format, double scale) {
-  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
-  try {
-    write_wav(tmp, channels, sample_rate, format, scale);
-  } catch (const std::runtime_error& e) {
-    std::remove(tmp.c_str());
-    std::string m = e.what();  // named after the file, not the temporary
-    if (m.rfind(tmp, 0) == 0) m = path + m.substr(tmp.size());
-    throw std::runtime_error(m);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot write WAV: " + why);
-  }
+  write_file_atomically(path, [&](const std::string& tmp) {
+    try {
+      write_wav(tmp, channels, sample_rate, format, scale);
+    } catch (const std::runtime_error& e) {
+      std::string m = e.what();  // named after the file, not the temporary
+      if (m.rfind(tmp, 0) == 0) m = path + m.substr(tmp.size());
+      throw std::runtime_error(m);
+    }
+  });
 }
 
 WavStream::WavStream(const std::string& path, int channels, int sample_rate) : path_(path) {

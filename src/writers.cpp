@@ -7,6 +7,7 @@
 #include "liebeam/integrator.hpp"
 #include "liebeam/json.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -527,13 +528,25 @@ void write_text_file(const std::string& path, const std::string& text) {
     throw std::runtime_error("cannot write " + path + ": " + std::strerror(ok ? errno : err));
 }
 
-void write_text_file_atomically(const std::string& path, const std::string& text) {
+void write_file_atomically(const std::string& path,
+                           const std::function<void(const std::string& temporary)>& write,
+                           bool durable) {
   const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
   try {
-    write_text_file(tmp, text);
+    write(tmp);
   } catch (const std::runtime_error&) {
     std::remove(tmp.c_str());
     throw;
+  }
+  if (durable) {
+    const int fd = ::open(tmp.c_str(), O_RDONLY);
+    if (fd < 0 || ::fsync(fd) != 0) {
+      const std::string why = std::strerror(errno);
+      if (fd >= 0) ::close(fd);
+      std::remove(tmp.c_str());
+      throw std::runtime_error("cannot write " + path + ": " + why);
+    }
+    ::close(fd);
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
@@ -541,26 +554,18 @@ void write_text_file_atomically(const std::string& path, const std::string& text
     std::remove(tmp.c_str());
     throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
   }
+  if (durable) {  // the rename itself reaches the disk
+    const std::string dir = std::filesystem::path(path).parent_path().string();
+    const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY);
+    if (fd >= 0) {
+      ::fsync(fd);
+      ::close(fd);
+    }
+  }
 }
 
-void write_file_durably(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
-  auto fail = [&](const char* what) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw std::runtime_error(std::string("cannot ") + what + " " + path + ": " + why);
-  };
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) fail("write");
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() &&
-                  std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
-  if (std::fclose(f) != 0 || !ok) fail("write");
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("rename onto");
-  const std::string dir = std::filesystem::path(path).parent_path().string();
-  if (std::FILE* d = std::fopen(dir.empty() ? "." : dir.c_str(), "rb")) {
-    ::fsync(::fileno(d));  // the rename itself reaches the disk
-    std::fclose(d);
-  }
+void write_text_file_atomically(const std::string& path, const std::string& text, bool durable) {
+  write_file_atomically(path, [&](const std::string& tmp) { write_text_file(tmp, text); }, durable);
 }
 
 void ensure_output_dir(const std::string& dir) {

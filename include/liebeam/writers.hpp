@@ -240,15 +240,18 @@ class VtkWriter final : public Observer {
 /// "cannot write <path>: <reason>".
 void write_text_file(const std::string& path, const std::string& text);
 
-/// The same, atomically: through `path`.<pid>.tmp renamed onto `path`, so a
-/// reader (or a process killed while writing) never sees half a file; the
-/// temporary file is removed when the write fails.
-void write_text_file_atomically(const std::string& path, const std::string& text);
+/// Writes `path` through `write(temporary)`: into `path`.<pid>.tmp, renamed
+/// onto `path`, so a reader (or a process killed while writing) never sees
+/// half a file; the temporary file is removed when the write fails (what
+/// `write` throws is passed on). `durable`: the temporary is fsync'd before
+/// the rename and the folder after it (a checkpoint survives a power cut).
+void write_file_atomically(const std::string& path,
+                           const std::function<void(const std::string& temporary)>& write,
+                           bool durable = false);
 
-/// Writes `bytes` to path durably: a per-process temporary file, fsync'd,
-/// renamed onto `path`, and the folder fsync'd; removed on failure. Throws
-/// std::runtime_error naming the path.
-void write_file_durably(const std::string& path, const std::string& bytes);
+/// write_text_file, atomically (write_file_atomically).
+void write_text_file_atomically(const std::string& path, const std::string& text,
+                                bool durable = false);
 
 /// Creates the output folder `dir` (and its parents) if missing; throws
 /// std::runtime_error "cannot create output directory '<dir>': <reason>"

@@ -414,7 +414,7 @@ int simulate(const SimulateArgs& args) {
     }
     w.put(states);
     try {
-      liebeam::write_file_durably(checkpoint_path, w.bytes());
+      liebeam::write_text_file_atomically(checkpoint_path, w.bytes(), /*durable=*/true);
     } catch (const std::runtime_error& e) {
       throw liebeam::RunStop(liebeam::RunStop::Cause::kOutput, e.what());
     }
