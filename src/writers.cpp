@@ -104,48 +104,49 @@ long checked_every(long every) {
 
 }  // namespace
 
-// ------------------------------------------------------------------ energy.csv
+// ------------------------------------------------------------------ CSV files
 
-EnergyCsvWriter::EnergyCsvWriter(const std::string& path, long every, bool resume)
+CsvWriter::CsvWriter(const std::string& path, const char* header, long every, bool resume)
     : file_(path, resume), every_(checked_every(every)) {
-  // Here: a run stopped before begin() still has it.
-  if (!resume) file_.write(std::string(kHeader) + "\n");
+  if (!resume) file_.write(std::string(header) + "\n");
 }
 
-void EnergyCsvWriter::begin(const Integrator& integrator, long) {
-  row(integrator);
+void CsvWriter::write_record(const Integrator& integrator) {
+  record(integrator);
+  ++records_;
   file_.check();
 }
 
-void EnergyCsvWriter::observe(const Integrator& integrator) {
-  if (integrator.steps() % every_ == 0) {
-    row(integrator);
-    file_.check();
-  }
+void CsvWriter::begin(const Integrator& integrator, long) { write_record(integrator); }
+
+void CsvWriter::observe(const Integrator& integrator) {
+  if (integrator.steps() % every_ == 0) write_record(integrator);
 }
 
-void EnergyCsvWriter::flush() {
+void CsvWriter::flush() {
   file_.flush();
   file_.check();
 }
 
-void EnergyCsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
+void CsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
 
-void EnergyCsvWriter::save_state(detail::ByteWriter& out) const {
+void CsvWriter::save_state(detail::ByteWriter& out) const {
   out.put(file_.written());
-  out.put(static_cast<std::int64_t>(rows_));
+  out.put(static_cast<std::int64_t>(records_));
 }
 
-void EnergyCsvWriter::load_state(detail::ByteReader& in) {
+void CsvWriter::load_state(detail::ByteReader& in) {
   std::uint64_t size = 0;
-  std::int64_t rows = 0;
+  std::int64_t records = 0;
   in.get(&size);
-  in.get(&rows);
+  in.get(&records);
   file_.truncate(size);
-  rows_ = rows;
+  records_ = records;
 }
 
-void EnergyCsvWriter::row(const Integrator& integrator) {
+// ------------------------------------------------------------------ energy.csv
+
+void EnergyCsvWriter::record(const Integrator& integrator) {
   const Diagnostics d = integrator.diagnostics();
   std::string line;
   line.reserve(256);
@@ -158,46 +159,12 @@ void EnergyCsvWriter::row(const Integrator& integrator) {
   for (int i = 3; i < 6; ++i) append(&line, d.momentum[i]);  // linear
   for (int i = 0; i < 3; ++i) append(&line, d.momentum[i]);  // angular
   line += '\n';
-  file_.write(line);
-  ++rows_;
+  file().write(line);
 }
 
 // ------------------------------------------------------------------ trajectory.csv
 
-TrajectoryCsvWriter::TrajectoryCsvWriter(const std::string& path, long every, bool resume)
-    : file_(path, resume), every_(checked_every(every)) {
-  // Here: a run stopped before begin() still has it.
-  if (!resume) file_.write(std::string(kHeader) + "\n");
-}
-
-void TrajectoryCsvWriter::begin(const Integrator& integrator, long) {
-  rows(integrator);
-  file_.check();
-}
-
-void TrajectoryCsvWriter::observe(const Integrator& integrator) {
-  if (integrator.steps() % every_ == 0) {
-    rows(integrator);
-    file_.check();
-  }
-}
-
-void TrajectoryCsvWriter::flush() {
-  file_.flush();
-  file_.check();
-}
-
-void TrajectoryCsvWriter::end(const Integrator&, const RunResult&) { file_.flush(); }
-
-void TrajectoryCsvWriter::save_state(detail::ByteWriter& out) const { out.put(file_.written()); }
-
-void TrajectoryCsvWriter::load_state(detail::ByteReader& in) {
-  std::uint64_t size = 0;
-  in.get(&size);
-  file_.truncate(size);
-}
-
-void TrajectoryCsvWriter::rows(const Integrator& integrator) {
+void TrajectoryCsvWriter::record(const Integrator& integrator) {
   const std::vector<Se3>& g = integrator.poses();
   const double t = integrator.time();
   std::string line;
@@ -211,7 +178,7 @@ void TrajectoryCsvWriter::rows(const Integrator& integrator) {
     const Vector3 theta = so3_log<double>(g[a].R);
     for (int i = 0; i < 3; ++i) append(&line, theta[i]);
     line += '\n';
-    file_.write(line);
+    file().write(line);
   }
 }
 

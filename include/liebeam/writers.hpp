@@ -69,6 +69,40 @@ class OutputFile {
 };
 }  // namespace detail
 
+/// What energy.csv and trajectory.csv share: the header, written when the
+/// file opens (a run stopped before its first row still has it; not when
+/// resuming), a record at step 0 and every `every` steps (`every` ≥ 1,
+/// std::invalid_argument otherwise), the first failed write a RunStop, and
+/// in a checkpoint the bytes written and the records so far (resume: the
+/// file is appended to from there).
+class CsvWriter : public Observer {
+ public:
+  void begin(const Integrator& integrator, long planned_steps) override;
+  void observe(const Integrator& integrator) override;
+  void end(const Integrator& integrator, const RunResult& result) override;
+  void flush() override;
+  void save_state(detail::ByteWriter& out) const override;
+  void load_state(detail::ByteReader& in) override;
+
+  /// Records written (energy.csv: rows; trajectory.csv: time levels).
+  long records() const { return records_; }
+  bool ok() const { return file_.ok(); }
+  const std::string& error() const { return file_.error(); }
+
+ protected:
+  CsvWriter(const std::string& path, const char* header, long every, bool resume);
+  detail::OutputFile& file() { return file_; }
+
+ private:
+  /// Writes the rows of the integrator's current state.
+  virtual void record(const Integrator& integrator) = 0;
+  void write_record(const Integrator& integrator);
+
+  detail::OutputFile file_;
+  long every_;
+  long records_ = 0;
+};
+
 /// energy.csv: one row at step 0 and every `every` steps,
 /// <pre>
 ///   t,kinetic,potential,dissipated,external_work,total,linear_x,linear_y,linear_z,angular_x,angular_y,angular_z
@@ -76,60 +110,33 @@ class OutputFile {
 /// from Integrator::diagnostics(); total = kinetic + potential + dissipated − external_work
 /// (dissipated: energy removed by damping; external_work includes a driven end's work),
 /// momenta the discrete momentum map (angular about the origin).
-class EnergyCsvWriter final : public Observer {
+class EnergyCsvWriter final : public CsvWriter {
  public:
   static constexpr const char* kHeader =
       "t,kinetic,potential,dissipated,external_work,total,linear_x,linear_y,linear_z,angular_x,"
       "angular_y,angular_z";
 
-  /// `every` ≥ 1 (std::invalid_argument otherwise). resume: the file is
-  /// appended to from the size load_state() restores (no header).
-  EnergyCsvWriter(const std::string& path, long every, bool resume = false);
-
-  void begin(const Integrator& integrator, long planned_steps) override;
-  void observe(const Integrator& integrator) override;
-  void end(const Integrator& integrator, const RunResult& result) override;
-  void flush() override;
-  void save_state(detail::ByteWriter& out) const override;
-  void load_state(detail::ByteReader& in) override;
-
-  long rows() const { return rows_; }
-  bool ok() const { return file_.ok(); }
-  const std::string& error() const { return file_.error(); }
+  EnergyCsvWriter(const std::string& path, long every, bool resume = false)
+      : CsvWriter(path, kHeader, every, resume) {}
+  long rows() const { return records(); }
 
  private:
-  void row(const Integrator& integrator);
-
-  detail::OutputFile file_;
-  long every_;
-  long rows_ = 0;
+  void record(const Integrator& integrator) override;
 };
 
 /// trajectory.csv: at step 0 and every `every` steps, one row per node,
 /// <pre>  t,node,x,y,z,rx,ry,rz  </pre>
 /// with (x, y, z) the node position r_a and (rx, ry, rz) its rotation vector
 /// so3_log(R_a) (angle ≤ π), both in the spatial frame.
-class TrajectoryCsvWriter final : public Observer {
+class TrajectoryCsvWriter final : public CsvWriter {
  public:
   static constexpr const char* kHeader = "t,node,x,y,z,rx,ry,rz";
 
-  TrajectoryCsvWriter(const std::string& path, long every, bool resume = false);
-
-  void begin(const Integrator& integrator, long planned_steps) override;
-  void observe(const Integrator& integrator) override;
-  void end(const Integrator& integrator, const RunResult& result) override;
-  void flush() override;
-  void save_state(detail::ByteWriter& out) const override;
-  void load_state(detail::ByteReader& in) override;
-
-  bool ok() const { return file_.ok(); }
-  const std::string& error() const { return file_.error(); }
+  TrajectoryCsvWriter(const std::string& path, long every, bool resume = false)
+      : CsvWriter(path, kHeader, every, resume) {}
 
  private:
-  void rows(const Integrator& integrator);
-
-  detail::OutputFile file_;
-  long every_;
+  void record(const Integrator& integrator) override;
 };
 
 /// summary.json of a run (JsonWriter: numbers with 17 significant digits,
