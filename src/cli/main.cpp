@@ -144,9 +144,19 @@ struct SimulateArgs {
 constexpr const char* kCheckpointFile = "checkpoint.bin";
 constexpr const char* kCheckpointMagic = "liebeam-checkpoint-1";
 
-struct Checkpoint {
+/// The files `simulate` writes into its folder besides the sound (and vtk/).
+constexpr const char* kRunOutputs[] = {"energy.csv", "trajectory.csv", "summary.json",
+                                       "trajectory.pvd", kCheckpointFile};
+
+/// A config as read: its text, where it came from, the --set overrides.
+struct ConfigText {
   std::string source, text;
-  std::vector<std::string> sets, stale;
+  std::vector<std::string> sets;
+};
+
+struct Checkpoint {
+  ConfigText config;
+  std::vector<std::string> stale;
   liebeam::RunResult so_far;
   std::string integrator;
   std::vector<std::string> observers;
@@ -164,9 +174,9 @@ Checkpoint read_checkpoint(const std::string& dir) {
   try {
     in.get(&magic);
     if (magic != kCheckpointMagic) throw std::runtime_error("not a liebeam checkpoint");
-    in.get(&c.source);
-    in.get(&c.text);
-    in.get(&c.sets);
+    in.get(&c.config.source);
+    in.get(&c.config.text);
+    in.get(&c.config.sets);
     in.get(&c.stale);
     liebeam::load_run_result(in, &c.so_far);
     in.get(&c.integrator);
@@ -178,25 +188,35 @@ Checkpoint read_checkpoint(const std::string& dir) {
   return c;
 }
 
-/// Reads a subcommand's config: the file, or the built-in example
+/// A subcommand's config as read: the file, or the built-in example
 /// `default_example` when none is given (with `default_sets` applied before
-/// the user's), with the --set overrides; applies --out. Returns kExitOk, or
-/// kExitBadInput after printing the error.
+/// the user's), and the --set overrides. Throws liebeam::ConfigError.
+ConfigText config_text(const SimulateArgs& args, const char* default_example,
+                       const std::vector<std::string>& default_sets = {}) {
+  ConfigText t;
+  if (args.config.empty()) {
+    t.source = std::string(default_example) + " (built-in";
+    for (const std::string& s : default_sets) t.source += ", " + s;
+    t.source += ")";
+    t.text = liebeam::example_config(default_example);
+    t.sets = default_sets;
+  } else {
+    t.source = args.config;
+    t.text = liebeam::read_config_file(args.config);
+  }
+  t.sets.insert(t.sets.end(), args.sets.begin(), args.sets.end());
+  return t;
+}
+
+/// Reads a subcommand's config (config_text) and applies --out. Returns
+/// kExitOk, or kExitBadInput after printing the error.
 int read_config(const SimulateArgs& args, const char* default_example, liebeam::ConfigUse use,
                 liebeam::SimulationConfig* cfg, std::string* source,
                 const std::vector<std::string>& default_sets = {}) {
   try {
-    if (args.config.empty()) {
-      *source = std::string(default_example) + " (built-in";
-      for (const std::string& s : default_sets) *source += ", " + s;
-      *source += ")";
-      std::vector<std::string> sets = default_sets;
-      sets.insert(sets.end(), args.sets.begin(), args.sets.end());
-      *cfg = liebeam::parse_config(liebeam::example_config(default_example), *source, sets, use);
-    } else {
-      *source = args.config;
-      *cfg = liebeam::load_config(args.config, args.sets, use);
-    }
+    const ConfigText t = config_text(args, default_example, default_sets);
+    *source = t.source;
+    *cfg = liebeam::parse_config(t.text, t.source, t.sets, use);
   } catch (const liebeam::ConfigError& e) {
     return error(e.what(), kExitBadInput);
   }
@@ -227,35 +247,28 @@ int simulate(const SimulateArgs& args) {
   namespace fs = std::filesystem;
 
   // Config: a file, the built-in default, or (--resume) the checkpoint's.
-  liebeam::SimulationConfig cfg;
-  std::string source, text;
-  std::vector<std::string> sets = args.sets;
   std::optional<Checkpoint> resume;
-  try {
-    if (!args.resume.empty()) {
-      if (!args.config.empty() || !args.sets.empty() || !args.out.empty())
-        return error("--resume DIR takes the config, its --set overrides and the folder from "
-                     "DIR's checkpoint (give no CONFIG, --set or --out)",
-                     kExitBadInput);
-      try {
-        resume = read_checkpoint(args.resume);
-      } catch (const std::runtime_error& e) {
-        return error(e.what(), kExitBadInput);
-      }
-      source = resume->source;
-      text = resume->text;
-      sets = resume->sets;
-    } else if (args.config.empty()) {
-      source = std::string(liebeam::kDefaultExample) + " (built-in)";
-      text = liebeam::example_config(liebeam::kDefaultExample);
-    } else {
-      source = args.config;
-      text = liebeam::read_config_file(args.config);
+  if (!args.resume.empty()) {
+    if (!args.config.empty() || !args.sets.empty() || !args.out.empty())
+      return error("--resume DIR takes the config, its --set overrides and the folder from "
+                   "DIR's checkpoint (give no CONFIG, --set or --out)",
+                   kExitBadInput);
+    try {
+      resume = read_checkpoint(args.resume);
+    } catch (const std::runtime_error& e) {
+      return error(e.what(), kExitBadInput);
     }
-    cfg = liebeam::parse_config(text, source, sets, liebeam::ConfigUse::kSimulate);
+  }
+  liebeam::SimulationConfig cfg;
+  ConfigText config;
+  try {
+    config = resume ? resume->config : config_text(args, liebeam::kDefaultExample);
+    cfg = liebeam::parse_config(config.text, config.source, config.sets,
+                                liebeam::ConfigUse::kSimulate);
   } catch (const liebeam::ConfigError& e) {
     return error(e.what(), kExitBadInput);
   }
+  const std::string& source = config.source;
   if (resume)
     cfg.output.dir = args.resume;
   else if (!args.out.empty())
@@ -278,7 +291,7 @@ int simulate(const SimulateArgs& args) {
   // The sound file must not be one of the run's other outputs.
   if (cfg.audio) {
     const std::string name = std::filesystem::path(cfg.audio->file).lexically_normal().string();
-    for (const char* other : {"energy.csv", "trajectory.csv", "summary.json", "trajectory.pvd"})
+    for (const char* other : kRunOutputs)
       if (name == other)
         return error(source + ": audio.file = \"" + cfg.audio->file + "\" is the run's " + other +
                          " (name the sound something else)",
@@ -311,11 +324,13 @@ int simulate(const SimulateArgs& args) {
   } catch (const std::runtime_error& e) {
     return error(e.what(), kExitBadInput);
   }
-  // An earlier run's VTK series is replaced, not mixed with this one's; other
-  // files this run does not write are listed in summary.json ("stale_files").
+  // An earlier run's VTK series is replaced, not mixed with this one's, and
+  // its checkpoint is not this run's to resume; other files this run does
+  // not write are listed in summary.json ("stale_files").
   if (!resume) {
     std::error_code ec;
     fs::remove(dir / "trajectory.pvd", ec);
+    fs::remove(dir / kCheckpointFile, ec);
     for (fs::directory_iterator it(dir / "vtk", ec), end; !ec && it != end; it.increment(ec)) {
       const std::string name = it->path().filename().string();
       if (name.rfind("step-", 0) == 0 && it->path().extension() == ".vtp") {
@@ -324,14 +339,10 @@ int simulate(const SimulateArgs& args) {
       }
     }
   }
-  std::vector<std::string> outputs{"energy.csv", "trajectory.csv", "summary.json", kCheckpointFile};
+  std::vector<std::string> outputs(std::begin(kRunOutputs), std::end(kRunOutputs));
   if (cfg.audio) outputs.push_back(fs::path(cfg.audio->file).lexically_normal().string());
   const std::vector<std::string> stale =
       resume ? resume->stale : liebeam::other_files(cfg.output.dir, outputs);
-  if (!resume) {
-    std::error_code ec;
-    fs::remove(dir / kCheckpointFile, ec);  // an earlier run's: not this one's to resume
-  }
   std::unique_ptr<liebeam::EnergyCsvWriter> energy;
   std::unique_ptr<liebeam::TrajectoryCsvWriter> trajectory;
   try {
@@ -400,9 +411,9 @@ int simulate(const SimulateArgs& args) {
   options.checkpoint = [&](liebeam::Integrator& in, const liebeam::RunResult& so_far) {
     liebeam::detail::ByteWriter w;
     w.put(std::string(kCheckpointMagic));
-    w.put(source);
-    w.put(text);
-    w.put(sets);
+    w.put(config.source);
+    w.put(config.text);
+    w.put(config.sets);
     w.put(stale);
     liebeam::save_run_result(so_far, w);
     w.put(in.checkpoint());
@@ -526,13 +537,14 @@ int static_equilibrium(const SimulateArgs& args) {
   std::string source;
   if (const int rc = read_config(args, kDefaultStaticExample, liebeam::ConfigUse::kStatic, &cfg, &source))
     return rc;
+  const std::string hint = liebeam::extreme_inputs_hint(cfg.extreme_inputs);
 
   const auto start = std::chrono::steady_clock::now();
   liebeam::StaticResult result;
   try {
     result = liebeam::solve_static(cfg.model, cfg.statics, cfg.initial.poses);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+    return error(source + ": " + e.what() + hint,
                  kExitBadInput);
   }
   const double wall =
@@ -554,8 +566,7 @@ int static_equilibrium(const SimulateArgs& args) {
     if (!write_stdout(json)) return stdout_error();
   }
   if (!result.converged)
-    return error("no static equilibrium: " + result.message +
-                     liebeam::extreme_inputs_hint(cfg.extreme_inputs) + "; " + cfg.output.dir +
+    return error("no static equilibrium: " + result.message + hint + "; " + cfg.output.dir +
                      "/static.json has \"converged\": false",
                  kExitSolverFailure);
   if (result.stability == "unstable")  // shown also with --quiet: the result needs a look
@@ -591,14 +602,15 @@ int modes(const SimulateArgs& args, int count) {
   std::string source;
   if (const int rc = read_config(args, kDefaultModesExample, liebeam::ConfigUse::kStatic, &cfg, &source))
     return rc;
+  const std::string hint = liebeam::extreme_inputs_hint(cfg.extreme_inputs);
   const liebeam::RetractionKind map = cfg.integrator.map;
   liebeam::ModesResult result;
   try {
     result = liebeam::config_modes(cfg, count);
   } catch (const liebeam::ModesFailure& e) {
-    return error(e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs), kExitSolverFailure);
+    return error(e.what() + hint, kExitSolverFailure);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+    return error(source + ": " + e.what() + hint,
                  kExitBadInput);
   }
   std::optional<liebeam::StringClosedForms> cf;
@@ -660,6 +672,7 @@ int synth(const SimulateArgs& args) {
   if (const int rc = read_config(args, kDefaultSynthExample, liebeam::ConfigUse::kSynth, &cfg,
                                  &source, kDefaultSynthSets))
     return rc;
+  const std::string hint = liebeam::extreme_inputs_hint(cfg.extreme_inputs);
   const liebeam::AudioOptions& audio = *cfg.audio;
   const liebeam::Excitation& excitation = *cfg.excitation;
   if (std::filesystem::path(audio.file).lexically_normal() == "synth.json")
@@ -671,10 +684,10 @@ int synth(const SimulateArgs& args) {
     basis = liebeam::modal_basis(cfg);
     synthesizer = std::make_unique<liebeam::ModalSynthesizer>(basis, excitation, audio);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+    return error(source + ": " + e.what() + hint,
                  kExitBadInput);
   } catch (const std::runtime_error& e) {  // force file, unstable equilibrium
-    return error(source + ": " + e.what() + liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+    return error(source + ": " + e.what() + hint,
                  kExitBadInput);
   }
   const fs::path dir(cfg.output.dir);
@@ -688,8 +701,7 @@ int synth(const SimulateArgs& args) {
   for (const auto& c : r.channels)
     for (double x : c)
       if (!std::isfinite(x))
-        return error("synthesis produced a non-finite sample" +
-                         liebeam::extreme_inputs_hint(cfg.extreme_inputs),
+        return error("synthesis produced a non-finite sample" + hint,
                      kExitSolverFailure);
   double scale = 1;
   try {
