@@ -367,14 +367,16 @@ void AudioRecorder::stream_to(const std::string& path) {
 void AudioRecorder::flush() {
   if (!stream_) return;
   if (stream_scale_ == 0) {
-    const double peak = peak_of(channels_);
-    if (!std::isfinite(peak)) return;
-    if (!audio_.normalize)
-      stream_scale_ = audio_.gain;
-    else if (peak > 0)
-      stream_scale_ = std::pow(10.0, -1.0 / 20) / peak;
-    else
-      return;  // silence so far: the scale waits for a signal
+    // wav_scale of the samples so far, once there is a signal (the stream is
+    // float: it cannot clip).
+    if (audio_.normalize && !(peak_of(channels_) > 0)) return;  // silence so far
+    AudioOptions as_float = audio_;
+    as_float.format = AudioOptions::SampleFormat::kFloat;
+    try {
+      stream_scale_ = wav_scale(channels_, as_float);
+    } catch (const std::runtime_error&) {
+      return;  // a sample that is not finite: the run stops on it elsewhere
+    }
   }
   try {
     stream_->append(channels_, stream_scale_);

@@ -178,12 +178,17 @@ const StepStatus& Integrator::step() {
 
 namespace {
 constexpr const char* kCheckpointMagic = "liebeam-integrator-state-1";
+
+/// "energy-momentum/cayley": whose state a checkpoint is.
+std::string state_tag(const IntegratorOptions& o) {
+  return std::string(to_string(o.scheme)) + "/" + to_string(o.map);
 }
+}  // namespace
 
 std::string Integrator::checkpoint() {
   detail::ByteWriter out;
   out.put(std::string(kCheckpointMagic));
-  out.put(std::string(to_string(options_.scheme)) + "/" + to_string(options_.map));
+  out.put(state_tag(options_));
   out.put(static_cast<std::int64_t>(disc_.nodes()));
   out.put(static_cast<std::int64_t>(steps_));
   std::vector<Vector3> loads;
@@ -200,7 +205,7 @@ void Integrator::resume(std::string_view bytes) {
   in.get(&magic);
   if (magic != kCheckpointMagic) throw std::runtime_error("checkpoint: not an integrator state");
   in.get(&scheme);
-  const std::string mine = std::string(to_string(options_.scheme)) + "/" + to_string(options_.map);
+  const std::string mine = state_tag(options_);
   if (scheme != mine)
     throw std::runtime_error("checkpoint: a state of the " + scheme + " scheme, not of " + mine);
   std::int64_t nodes = 0, steps = 0;
@@ -209,7 +214,7 @@ void Integrator::resume(std::string_view bytes) {
   if (nodes != disc_.nodes())
     throw std::runtime_error("checkpoint: " + std::to_string(nodes) + " nodes, the model has " +
                              std::to_string(disc_.nodes()));
-  std::vector<Vector3> loads(disc_.model().loads.size());
+  std::vector<Vector3> loads;
   in.get(&loads);
   if (loads.size() != disc_.model().loads.size())
     throw std::runtime_error("checkpoint: " + std::to_string(loads.size()) + " loads, the model has " +
