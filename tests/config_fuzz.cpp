@@ -272,70 +272,65 @@ const char* name(Command c) {
   return "?";
 }
 
-/// What `liebeam static`, `modes` or `synth` would exit with.
+/// `liebeam static`, `modes` or `synth`'s work: 0, or 3 for no equilibrium
+/// or a non-finite sample.
 int run_other(Command command, const liebeam::SimulationConfig& cfg) {
-  try {
-    if (command == Command::kStatic) {
-      if (cfg.model.elements() > 2 * kFuzzElements) return 0;
-      return liebeam::solve_static(cfg.model, cfg.statics, cfg.initial.poses).converged ? 0 : 3;
-    }
-    if (command == Command::kModes) {
-      liebeam::config_modes(cfg, 6);
-      return 0;
-    }
-    const liebeam::ModalBasis basis = liebeam::modal_basis(cfg);
-    liebeam::ModalSynthesizer synthesizer(basis, *cfg.excitation, *cfg.audio);
-    for (const auto& c : synthesizer.run().channels)
-      for (double x : c)
-        if (!std::isfinite(x)) return 3;
-    return 0;
-  } catch (const liebeam::ModesFailure&) {
-    return 3;
-  } catch (const std::invalid_argument&) {
-    return 2;
-  } catch (const std::runtime_error&) {  // force file, unstable equilibrium (the CLI: exit 2)
-    return 2;
+  if (command == Command::kStatic) {
+    if (cfg.model.elements() > 2 * kFuzzElements) return 0;
+    return liebeam::solve_static(cfg.model, cfg.statics, cfg.initial.poses).converged ? 0 : 3;
   }
+  if (command == Command::kModes) {
+    liebeam::config_modes(cfg, 6);
+    return 0;
+  }
+  const liebeam::ModalBasis basis = liebeam::modal_basis(cfg);
+  liebeam::ModalSynthesizer synthesizer(basis, *cfg.excitation, *cfg.audio);
+  for (const auto& c : synthesizer.run().channels)
+    for (double x : c)
+      if (!std::isfinite(x)) return 3;
+  return 0;
 }
 
-/// What the CLI would exit with; throws std::logic_error-like failures up.
+/// `liebeam simulate`'s work, three steps of it: 0, or 3 for a failed step.
+int run_simulate(liebeam::SimulationConfig cfg) {
+  std::unique_ptr<liebeam::NonlinearString> string;
+  if (cfg.audio) {
+    string = std::make_unique<liebeam::NonlinearString>(liebeam::make_nonlinear_string(cfg));
+    cfg.model = string->model;
+    cfg.initial = string->initial;
+  }
+  if (cfg.model.elements() > 400) return 0;  // accepted; too large to step here
+  const auto integrator = liebeam::make_integrator(cfg.model, cfg.initial, cfg.integrator);
+  liebeam::planned_steps(cfg.duration, cfg.integrator.dt);  // what simulate checks
+  liebeam::EnergyMonitor monitor;
+  std::vector<liebeam::Observer*> observers{&monitor};
+  std::unique_ptr<liebeam::StringDriver> driver;
+  if (string) {
+    driver = std::make_unique<liebeam::StringDriver>(*integrator, *string);
+    observers.insert(observers.begin(), driver.get());
+  }
+  liebeam::RunOptions options;
+  options.duration = 3 * cfg.integrator.dt;
+  const liebeam::RunResult r = liebeam::run(*integrator, options, observers);
+  if (!r.output_error.empty()) throw std::logic_error("output error without outputs: " + r.output_error);
+  return r.failed ? 3 : 0;
+}
+
+/// What the CLI would exit with, as it maps the exceptions; other
+/// exceptions (std::logic_error and the like) go up.
 int run_case(const std::string& text, const std::string& source, Command command,
              const std::vector<std::string>& overrides) {
-  liebeam::SimulationConfig cfg;
   const liebeam::ConfigUse use = command == Command::kSimulate ? liebeam::ConfigUse::kSimulate
                                  : command == Command::kSynth  ? liebeam::ConfigUse::kSynth
                                                                : liebeam::ConfigUse::kStatic;
   try {
-    cfg = liebeam::parse_config(text, source, overrides, use);
-  } catch (const liebeam::ConfigError&) {
-    return 2;
-  }
-  if (command != Command::kSimulate) return run_other(command, cfg);
-  try {
-    std::unique_ptr<liebeam::NonlinearString> string;
-    if (cfg.audio) {
-      string = std::make_unique<liebeam::NonlinearString>(liebeam::make_nonlinear_string(cfg));
-      cfg.model = string->model;
-      cfg.initial = string->initial;
-    }
-    if (cfg.model.elements() > 400) return 0;  // accepted; too large to step here
-    const auto integrator = liebeam::make_integrator(cfg.model, cfg.initial, cfg.integrator);
-    liebeam::planned_steps(cfg.duration, cfg.integrator.dt);  // what simulate checks
-    liebeam::EnergyMonitor monitor;
-    std::vector<liebeam::Observer*> observers{&monitor};
-    std::unique_ptr<liebeam::StringDriver> driver;
-    if (string) {
-      driver = std::make_unique<liebeam::StringDriver>(*integrator, *string);
-      observers.insert(observers.begin(), driver.get());
-    }
-    liebeam::RunOptions options;
-    options.duration = 3 * cfg.integrator.dt;
-    const liebeam::RunResult r = liebeam::run(*integrator, options, observers);
-    if (!r.output_error.empty()) throw std::logic_error("output error without outputs: " + r.output_error);
-    return r.failed ? 3 : 0;
+    const liebeam::SimulationConfig cfg = liebeam::parse_config(text, source, overrides, use);
+    return command == Command::kSimulate ? run_simulate(cfg) : run_other(command, cfg);
+  } catch (const liebeam::ModesFailure&) {
+    return command == Command::kModes ? 3 : 2;  // synth: as the CLI, an unstable equilibrium is exit 2
   } catch (const std::invalid_argument&) {
     return 2;
-  } catch (const std::runtime_error&) {  // e.g. an unreadable force file (the CLI: exit 2)
+  } catch (const std::runtime_error&) {  // ConfigError; a force file; an unstable equilibrium
     return 2;
   }
 }
