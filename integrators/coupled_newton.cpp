@@ -230,14 +230,18 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
         accepted = true;
         break;
       }
-      if (!fresh && it > 1 && rel <= o.tolerance) {
-        // A kept Jacobian's full step that does not decrease the merit at a
-        // point already within the tolerance: the point is at its floor (the
-        // stopping rule's stall), and a fresh Jacobian would only confirm it.
+      if (!fresh && it > 1) {
+        // A kept Jacobian's full step that does not decrease the merit: a
+        // stall. At a point within the tolerance, or above it but within the
+        // system's round-off test, the point is at its floor (the stopping
+        // rule's stall), and a fresh Jacobian would only confirm it.
         back_to_point();
-        rep.converged = true;
-        rep.iterations = it - 1;
-        return rep;
+        if (rel <= o.tolerance || s.within_noise()) {
+          rep.converged = true;
+          rep.at_round_off = rel > o.tolerance;
+          rep.iterations = it - 1;
+          return rep;
+        }
       }
       if (!fresh) {  // a kept Jacobian: refresh it before shortening the step
         if (!refresh(s, &rep)) break;
@@ -319,7 +323,13 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
       rep.converged = rep.at_round_off = true;
       break;
     }
-    if (poor || !o.reuse_jacobian || contraction > o.max_contraction) factored_ = false;
+    // A kept Jacobian that contracted poorly is refreshed, unless the point
+    // is above the tolerance and within the round-off test: there the merit
+    // ratio measures the evaluation's rounding, not the Jacobian, and the
+    // next iteration either still gains or shows the stall that ends the solve.
+    if (poor || !o.reuse_jacobian ||
+        (contraction > o.max_contraction && !(rel_new > o.tolerance && s.within_noise())))
+      factored_ = false;
   }
   if (!rep.converged && rep.message.empty())
     rep.message = describe("Newton", rep.iterations, rep.relative_residual, rep.worst_node,

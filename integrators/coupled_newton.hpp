@@ -20,11 +20,14 @@
 ///     pivoting inside each pivot block; no allocation inside a solve.
 ///     Simplified Newton: the factorisation is kept across iterations and
 ///     steps while each iteration contracts the residual by at least
-///     `max_contraction` (else it is refreshed). Globalised by a backtracking
-///     line search on the merit ½ Σ_a ‖w_a ⊙ r_a‖² (w the scheme's row
-///     weights): a full step that does not decrease the merit is first
-///     retried with a fresh Jacobian, then shortened (Armijo, quadratic
-///     interpolation). At the rounding floor no step decreases the merit; a
+///     `max_contraction` (else it is refreshed; not above the tolerance at a
+///     point within the system's round-off test, where the contraction
+///     measures rounding). Globalised by a backtracking line search on the
+///     merit ½ Σ_a ‖w_a ⊙ r_a‖² (w the scheme's row weights): a kept
+///     Jacobian's full step that does not decrease the merit is a stall, and
+///     ends the solve at a point within the tolerance or within the round-off
+///     test; otherwise it is retried with a fresh Jacobian, then shortened
+///     (Armijo, quadratic interpolation). At the rounding floor no step decreases the merit; a
 ///     fresh Newton step that does not is then checked by the system's
 ///     round-off test and, within 1000× the tolerance, by an empirical one
 ///     (the residual moves by a quarter of itself under a step 1024 times
