@@ -132,6 +132,7 @@ struct StruckRun {
   std::vector<Vector3> equilibrium;
   double max_balance_error = 0;  ///< EnergyMonitor::max_rel_error: max |ΔE| / max(K + V)
   double max_displacement = 0;
+  long steps = 0, jacobian_evaluations = 0;
 };
 
 StruckRun struck(NonlinearSolver solver, const std::string& tolerance, int steps) {
@@ -150,6 +151,8 @@ StruckRun struck(NonlinearSolver solver, const std::string& tolerance, int steps
   out.poses = integrator->poses();
   out.equilibrium = s.equilibrium;
   out.max_balance_error = energy.max_rel_error();
+  out.steps = res.steps;
+  out.jacobian_evaluations = res.jacobian_evaluations;
   for (int a = 0; a < s.elements() + 1; ++a)
     out.max_displacement = std::max(out.max_displacement, (out.poses[a].r - s.equilibrium[a]).norm());
   return out;
@@ -172,6 +175,11 @@ TEST(NativeAndCeresString, StruckPianoStringSameStepsAndEnergyBalance) {
   EXPECT_LE(resolution.rotation, 1e-7);
   EXPECT_LE(n.max_balance_error, 1e-10);
   EXPECT_LE(c.max_balance_error, 1e-10);
+  // The string's rounding floor lies above 1e-13: most steps end where a
+  // kept Jacobian stalls at a point that passes the round-off test, without
+  // a fresh Jacobian to confirm the floor (249 evaluations in 2000 steps;
+  // 1196 when every such stall refreshed it).
+  EXPECT_LE(n.jacobian_evaluations, n.steps / 4);
 }
 
 // ---------------------------------------------------------------------------
