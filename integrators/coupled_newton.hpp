@@ -27,15 +27,16 @@
 ///     Jacobian's full step that does not decrease the merit is a stall, and
 ///     ends the solve at a point within the tolerance or within the round-off
 ///     test; otherwise it is retried with a fresh Jacobian, then shortened
-///     (Armijo, quadratic interpolation). At the rounding floor no step decreases the merit; a
-///     fresh Newton step that does not is then checked by the system's
-///     round-off test and, within 1000× the tolerance, by an empirical one
-///     (the residual moves by a quarter of itself under a step 1024 times
-///     shorter than Newton's: the correction is below what the evaluation
-///     resolves), and the point is accepted if either holds. Farther out a
-///     nearly singular Jacobian makes δ/1024 large enough to move any
-///     residual, so there the line search goes on (and the step fails, to be
-///     subdivided, if it cannot decrease the merit).
+///     (Armijo, quadratic interpolation). At the rounding floor no step
+///     decreases the merit; a fresh Newton step that does not is then
+///     checked by the system's round-off test and, within 1000× the
+///     tolerance, by an empirical one (the residual moves by a quarter of
+///     itself under a step 1024 times shorter than Newton's: the correction
+///     is below what the evaluation resolves), and the point is accepted if
+///     either holds. Farther out a nearly singular Jacobian makes δ/1024
+///     large enough to move any residual, so there the line search goes on
+///     (and the step fails, to be subdivided, if it cannot decrease the
+///     merit).
 ///   - kCeres (reference): one ceres::Problem over the u_a, built once
 ///     (a cost per node with blocks u_{a−1}, u_a, u_{a+1}; held components
 ///     by SubsetManifold; the system evaluated once per point in an
@@ -154,7 +155,8 @@ struct CoupledSolveOptions {
   /// (plain Newton).
   bool reuse_jacobian = true;
   /// Largest residual ratio of an iteration with a kept Jacobian before it is
-  /// refreshed. 3e-2: a kept Jacobian then still gains 1.5 digits per
+  /// refreshed (not at a point above the tolerance that passes the system's
+  /// round-off test). 3e-2: a kept Jacobian then still gains 1.5 digits per
   /// iteration, which keeps the iteration count near that of plain Newton
   /// plus one while saving the factorisation.
   double max_contraction = 3e-2;
