@@ -37,8 +37,16 @@
 namespace liebeam::detail::em {
 
 inline constexpr double kEps = std::numeric_limits<double>::epsilon();
-/// Threshold factor of the removable-singularity branches (header: κ).
+/// Threshold factor of the removable singularity of (3.8) (header: κ).
 inline constexpr double kKappa = 64;
+/// Threshold factor of the removable singularity of (3.6) (header: κ_c).
+/// Small, because the c it drops is systematic (O(|ρ|³)), not noise: the
+/// energy error it leaves is up to 2κ_c times the rounding of ΔΦ per element
+/// and step, all of one sign (a 5 mm pluck, 0.3 s: 2.0e-8 of K + V at
+/// κ_c = 64, 3.6e-9 at 16, 1.1e-9 at 8, 3.8e-10 at 4). Not below 3: there
+/// the rounding of c itself enters the force (the struck piano string's
+/// native and Ceres solutions then part by 1e-7 of its length, not 5e-12).
+inline constexpr double kKappaEnergy = 4;
 
 using Vector12 = Eigen::Matrix<double, 12, 1>;
 using Matrix12 = Eigen::Matrix<double, 12, 12>;
@@ -259,15 +267,16 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   // below the rounding of ΔΦ (ε|Φ| and |∇Φ| ν).
   const T grad_rho = grad.dot(rho);
   const T c = energy_new - T(f.energy_old) - grad_rho;
-  const double c_noise = kKappa * (kEps * (abs_value(energy_new) + std::abs(f.energy_old)) +
-                                   dual_norm(grad) * nu);
+  const double c_noise =
+      kKappaEnergy * (kEps * (abs_value(energy_new) + std::abs(f.energy_old)) +
+                      dual_norm(grad) * nu);
   out->c_ratio = abs_value(c) / c_noise;
   // Blended in over c_noise < |c| < 2 c_noise (smoothstep σ), not switched:
   // a hard switch makes the force jump by c_noise/|ρ|_W where an element's c
   // crosses the threshold, and Newton stalled on that jump (4.6e-12, a beam
   // thrown against a clamp).
-  // (3.14): inside the blend, σ(|c|/c₀) follows the rounding of c (c₀/κ):
-  // the correction then rounds by σ'/κ · |c|/(ρ·Wρ) |Wρ| (mapped to the
+  // (3.14): inside the blend, σ(|c|/c₀) follows the rounding of c (c₀/κ_c):
+  // the correction then rounds by σ'/κ_c · |c|/(ρ·Wρ) |Wρ| (mapped to the
   // nodes below).
   Vector6 c_blend_rounding = Vector6::Zero();
   if (abs_value(c) > c_noise) {
@@ -278,7 +287,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
     const double ds = smooth_switch_derivative(abs_value(c) / c_noise);
     if (ds > 0)
       for (int i = 0; i < 6; ++i)
-        c_blend_rounding[i] = ds / kKappa * abs_value(c) / value(den_r) * abs_value(Wrho[i]);
+        c_blend_rounding[i] = ds / kKappaEnergy * abs_value(c) / value(den_r) * abs_value(Wrho[i]);
     if constexpr (kHand) {
       if (J) {
         const Matrix6x12& J_rho = jac->J_rho;

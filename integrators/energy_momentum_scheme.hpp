@@ -48,12 +48,15 @@
 ///
 /// Removable singularities. ν = ε(ℓ + |h.r| + |ζ_a|_W + |ζ_b|_W) is the absolute
 /// rounding of ρ in the W-norm (pose products round at ε times their
-/// translations); κ = 64:
-///   - (3.6): with c₀ = κ(ε(|Φ_e(ρ)| + |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν) the correction
-///     is multiplied by σ(|c|/c₀), σ = 0 below 1, 1 above 2, 3u² − 2u³
-///     (u = |c|/c₀ − 1) between. The energy error this leaves is (1 − σ)|c|
-///     ≤ 2c₀, at the rounding of ΔΦ itself, so ∇̄Φ·ρ = ΔΦ still holds to
-///     round-off. (Physically c = O(|ρ|³).)
+/// translations); κ_c = 4, κ = 64:
+///   - (3.6): with c₀ = κ_c(ε(|Φ_e(ρ)| + |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν) the
+///     correction is multiplied by σ(|c|/c₀), σ = 0 below 1, 1 above 2,
+///     3u² − 2u³ (u = |c|/c₀ − 1) between. The energy error this leaves is
+///     (1 − σ)|c| ≤ 2c₀, at the rounding of ΔΦ itself, so ∇̄Φ·ρ = ΔΦ still
+///     holds to round-off. Physically c = O(|ρ|³): what is dropped has one
+///     sign, so its error adds up over the steps, and κ_c is kept small
+///     (a 5 mm pluck over 0.3 s: 2.0e-8 of K + V at κ_c = 64, 3.8e-10 at 4;
+///     below 3 the rounding of c itself enters the force).
 ///   - (3.8): likewise the rank-one term is multiplied by σ(|ρ − D̃z|_W/(κν))
 ///     (this covers |Qz| → 0, since ρ − D̃z vanishes on S; below, B = D̃).
 ///     The error in Bz = ρ is then at the rounding of ρ. B S = 0 holds for

@@ -223,6 +223,28 @@ TEST(Pluck, ReleaseStartsAtAmplitudeAtRest) {
   EXPECT_LT(F, 1.05 * F_string);
 }
 
+// A large release (the pitch-glide example: 5 mm at 0.3 L, 40 elements,
+// losses; 0.05 s = 2205 steps): K + V + D − W stays at round-off. The (3.6)
+// correction c = O(|ρ|³) that the removable-singularity blend drops has one
+// sign, so a blend threshold far above c's rounding leaves a drift that
+// grows with the run (3.4e-9 of K + V here at κ_c = 64; 6e-11 at 4).
+TEST(Pluck, LargeReleaseKeepsItsEnergyBalance) {
+  const SimulationConfig cfg =
+      parse_config(example_config("pitch-glide"), "<pitch-glide>", {"audio.duration=0.05"});
+  const NonlinearString s = make_nonlinear_string(cfg);
+  auto integrator = make_integrator(s.model, s.initial, cfg.integrator);
+  StringDriver driver(*integrator, s);
+  EnergyMonitor energy;
+  RunOptions ro;
+  ro.duration = cfg.audio->duration;
+  const RunResult res = run(*integrator, ro, {&driver, &energy});
+  ASSERT_FALSE(res.failed) << res.failure;
+  std::printf("5 mm release, %ld steps: energy balance error %.3g of max(K + V)\n", res.steps,
+              energy.max_rel_error());
+  EXPECT_GT(res.steps, 2000);
+  EXPECT_LT(energy.max_rel_error(), 5e-10);
+}
+
 // Pulse: the string receives ∫F dt = pulse_force · pulse_duration / 2 of the
 // raised cosine (each step takes the mean of the profile at its ends: the
 // trapezoidal rule, exact here for a whole number of steps per pulse), and its
