@@ -544,8 +544,7 @@ int static_equilibrium(const SimulateArgs& args) {
   try {
     result = liebeam::solve_static(cfg.model, cfg.statics, cfg.initial.poses);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what() + hint,
-                 kExitBadInput);
+    return error(source + ": " + e.what() + hint, kExitBadInput);
   }
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -610,8 +609,7 @@ int modes(const SimulateArgs& args, int count) {
   } catch (const liebeam::ModesFailure& e) {
     return error(e.what() + hint, kExitSolverFailure);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what() + hint,
-                 kExitBadInput);
+    return error(source + ": " + e.what() + hint, kExitBadInput);
   }
   std::optional<liebeam::StringClosedForms> cf;
   if (cfg.string)
@@ -684,11 +682,9 @@ int synth(const SimulateArgs& args) {
     basis = liebeam::modal_basis(cfg);
     synthesizer = std::make_unique<liebeam::ModalSynthesizer>(basis, excitation, audio);
   } catch (const std::invalid_argument& e) {
-    return error(source + ": " + e.what() + hint,
-                 kExitBadInput);
+    return error(source + ": " + e.what() + hint, kExitBadInput);
   } catch (const std::runtime_error& e) {  // force file, unstable equilibrium
-    return error(source + ": " + e.what() + hint,
-                 kExitBadInput);
+    return error(source + ": " + e.what() + hint, kExitBadInput);
   }
   const fs::path dir(cfg.output.dir);
   try {
