@@ -308,6 +308,32 @@ TEST(So3Log, NearZero) {
   }
 }
 
+TEST(So3Series, ShortSumsAgreeWithTheWholeSeries) {
+  // Small θ² takes 3, 4 or 5 terms of each series table (with_series_length):
+  // at and just below each switch the short sum must be the whole one to
+  // rounding (the dropped tail is < 2⁻⁵⁷ of the leading term). One term too
+  // few at any switch is off by ≥ 1e-13 relative.
+  auto rel = [](double a, double b) { return std::abs(a - b) / std::abs(b); };
+  constexpr double kTol = 4 * kEps;
+  for (const double bound :
+       {detail::kThreeTermsTheta2, detail::kFourTermsTheta2, detail::kFiveTermsTheta2}) {
+    for (const double s : {std::nextafter(bound, 0.0), 0.999 * bound, 0.5 * bound, bound}) {
+      const auto k = detail::so3_coefficients(s);
+      const auto dk = detail::so3_coefficient_derivatives(s, k);
+      const double d = detail::so3_dinv_coefficient(s);
+      EXPECT_LE(rel(k.a, detail::horner(s, detail::kSinc)), kTol) << "a, θ² = " << s;
+      EXPECT_LE(rel(k.b, detail::horner(s, detail::kCosc)), kTol) << "b, θ² = " << s;
+      EXPECT_LE(rel(k.c, detail::horner(s, detail::kSinc3)), kTol) << "c, θ² = " << s;
+      EXPECT_LE(rel(k.q2, detail::horner(s, detail::kQ2)), kTol) << "q2, θ² = " << s;
+      EXPECT_LE(rel(k.q3, detail::horner(s, detail::kQ3)), kTol) << "q3, θ² = " << s;
+      EXPECT_LE(rel(d, detail::horner(s, detail::kDinv)), kTol) << "d, θ² = " << s;
+      EXPECT_LE(rel(dk.q2, detail::horner(s, detail::kQ2Prime)), kTol) << "q2', θ² = " << s;
+      EXPECT_LE(rel(dk.q3, detail::horner(s, detail::kQ3Prime)), kTol) << "q3', θ² = " << s;
+      EXPECT_LE(rel(dk.d, detail::horner(s, detail::kDinvPrime)), kTol) << "d', θ² = " << s;
+    }
+  }
+}
+
 TEST(So3Log, AcrossBranchThresholds) {
   // so3_log switches branch at s² = sin²θ = 0.01 (θ = asin 0.1) and at
   // cos θ = −0.99; c = 0 (θ = π/2) is where the series branch is refused.

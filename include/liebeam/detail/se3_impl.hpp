@@ -4,16 +4,23 @@
 // that would take √0 at the identity is replaced by a series in θ².
 
 #include <cmath>
+#include <cstddef>
+#include <type_traits>
 
 namespace liebeam {
 namespace detail {
 
-/// Horner evaluation of Σ c_k x^k.
+/// Horner evaluation of Σ_{k<M} c_k x^k (M = N: the whole table).
+template <std::size_t M, typename T, std::size_t N>
+T horner(const T& x, const double (&c)[N]) {
+  static_assert(M >= 1 && M <= N);
+  T acc = T(c[M - 1]);
+  for (std::size_t k = M - 1; k-- > 0;) acc = acc * x + T(c[k]);
+  return acc;
+}
 template <typename T, std::size_t N>
 T horner(const T& x, const double (&c)[N]) {
-  T acc = T(c[N - 1]);
-  for (std::size_t k = N - 1; k-- > 0;) acc = acc * x + T(c[k]);
-  return acc;
+  return horner<N>(x, c);
 }
 
 // Taylor coefficients in θ² (generated with sympy, terms up to θ¹⁶).
@@ -78,6 +85,24 @@ inline constexpr double kDinvTheta2 = 0.25;
 /// Series threshold on s² = sin²θ for asin(s)/s in so3_log.
 inline constexpr double kAsinS2 = 0.01;
 
+/// Below these θ² every series table here needs only its first 3, 4 (resp. 5)
+/// terms: the rest sum to < 2⁻⁵⁷ of the leading one (checked for each table
+/// in se3_test). The small angles of a time step (θ = Δt|ω|) and of a fine
+/// element (θ = ℓ|κ|) take the short sums.
+inline constexpr double kThreeTermsTheta2 = 1e-6;
+inline constexpr double kFourTermsTheta2 = 1e-3;
+inline constexpr double kFiveTermsTheta2 = 1e-2;
+
+/// f(std::integral_constant<std::size_t, M>{}) with M the number of series
+/// terms θ² needs: 3, 4, 5, or `Full` (every term of the table).
+template <std::size_t Full, typename T, typename F>
+decltype(auto) with_series_length(const T& theta2, F&& f) {
+  if (theta2 < T(kThreeTermsTheta2)) return f(std::integral_constant<std::size_t, 3>{});
+  if (theta2 < T(kFourTermsTheta2)) return f(std::integral_constant<std::size_t, 4>{});
+  if (theta2 < T(kFiveTermsTheta2)) return f(std::integral_constant<std::size_t, 5>{});
+  return f(std::integral_constant<std::size_t, Full>{});
+}
+
 /// Coefficients of J_l(ω) = I + b ω^ + c ω^² and of Barfoot's Q.
 template <typename T>
 struct So3Coefficients {
@@ -91,11 +116,14 @@ So3Coefficients<T> so3_coefficients(const T& theta2) {
   using std::sqrt;
   So3Coefficients<T> k;
   if (theta2 < T(kSeriesTheta2)) {
-    k.a = horner(theta2, kSinc);
-    k.b = horner(theta2, kCosc);
-    k.c = horner(theta2, kSinc3);
-    k.q2 = horner(theta2, kQ2);
-    k.q3 = horner(theta2, kQ3);
+    with_series_length<9>(theta2, [&](auto m) {
+      constexpr std::size_t M = decltype(m)::value;
+      k.a = horner<M>(theta2, kSinc);
+      k.b = horner<M>(theta2, kCosc);
+      k.c = horner<M>(theta2, kSinc3);
+      k.q2 = horner<M>(theta2, kQ2);
+      k.q3 = horner<M>(theta2, kQ3);
+    });
   } else {
     const T th = sqrt(theta2);
     const T s = sin(th), co = cos(th);
@@ -114,7 +142,9 @@ T so3_dinv_coefficient(const T& theta2) {
   using std::cos;
   using std::sin;
   using std::sqrt;
-  if (theta2 < T(kDinvTheta2)) return horner(theta2, kDinv);
+  if (theta2 < T(kDinvTheta2))
+    return with_series_length<9>(
+        theta2, [&](auto m) { return horner<decltype(m)::value>(theta2, kDinv); });
   const T th = sqrt(theta2);
   return (T(1) - th * sin(th) / (T(2) * (T(1) - cos(th)))) / theta2;
 }
@@ -141,14 +171,17 @@ So3CoefficientDerivatives<T> so3_coefficient_derivatives(const T& theta2,
   So3CoefficientDerivatives<T> dk;
   dk.c = -k.q3;
   if (theta2 < T(kSeriesTheta2)) {
-    dk.q2 = horner(theta2, kQ2Prime);
-    dk.q3 = horner(theta2, kQ3Prime);
+    with_series_length<9>(theta2, [&](auto m) {
+      dk.q2 = horner<decltype(m)::value>(theta2, kQ2Prime);
+      dk.q3 = horner<decltype(m)::value>(theta2, kQ3Prime);
+    });
   } else {
     dk.q2 = (k.c - T(4) * k.q2) / (T(2) * theta2);
     dk.q3 = (k.c / T(2) - k.q2 - T(5) * k.q3) / (T(2) * theta2);
   }
   if (theta2 < T(kDinvTheta2))
-    dk.d = horner(theta2, kDinvPrime);
+    dk.d = with_series_length<10>(
+        theta2, [&](auto m) { return horner<decltype(m)::value>(theta2, kDinvPrime); });
   else
     dk.d = (T(4) * k.q2 - k.c) / (T(4) * k.b * theta2);
   return dk;
