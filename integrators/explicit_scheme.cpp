@@ -368,6 +368,62 @@ inline Vector6 cayley_co_tangent_half(const Vector3& b, const Vector3& u, const 
   return f;
 }
 
+/// (2.7), entry by entry: b^𝕁_ω − h m_ω^ + Δt b m_ωᵀ + (α𝕁_ω + h(b·m_ω))I − h²κ L K with
+/// K = κ⁻¹C⁻¹m_v^ = α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ  (b^m_v^ = m_v bᵀ − (b·m_v)I)
+/// and L = q^𝕁_v⁻¹ + ĉv^, q = p_v − ĉm_v, κ = 1/(α(α² + |b|²)); b = ½x_ω, m = 𝕁ξ,
+/// v the linear velocity, bxmv = b×m_v.
+Matrix3 cayley_reduced_jacobian(const Vector3& b, const Vector3& mw, const Vector3& mv,
+                                const Vector3& bxmv, double kappa, const Vector3& v,
+                                const Vector3& pv, const NodeConstants& c) {
+  const double h = 0.5 * c.dt, alpha = 1 + c.damping, dt = c.dt;
+  const double* I = c.inertia.data();
+  const double* Ii = c.inv_inertia.data();
+  const double hb = h * b.dot(mw);
+  const double m0 = h * mw[0], m1 = h * mw[1], m2 = h * mw[2];
+  Matrix3 J;
+  J(0, 0) = alpha * I[0] + hb + dt * b[0] * mw[0];
+  J(1, 0) = I[0] * b[2] - m2 + dt * b[1] * mw[0];
+  J(2, 0) = -I[0] * b[1] + m1 + dt * b[2] * mw[0];
+  J(0, 1) = -I[1] * b[2] + m2 + dt * b[0] * mw[1];
+  J(1, 1) = alpha * I[1] + hb + dt * b[1] * mw[1];
+  J(2, 1) = I[1] * b[0] - m0 + dt * b[2] * mw[1];
+  J(0, 2) = I[2] * b[1] - m1 + dt * b[0] * mw[2];
+  J(1, 2) = -I[2] * b[0] + m0 + dt * b[1] * mw[2];
+  J(2, 2) = alpha * I[2] + hb + dt * b[2] * mw[2];
+  const double a2 = alpha * alpha, s = alpha * b.dot(mv);
+  const Vector3 n = a2 * mv, am = alpha * mv;
+  Matrix3 K;
+  K(0, 0) = s - am[0] * b[0] + b[0] * bxmv[0];
+  K(1, 0) = n[2] - am[1] * b[0] + b[1] * bxmv[0];
+  K(2, 0) = -n[1] - am[2] * b[0] + b[2] * bxmv[0];
+  K(0, 1) = -n[2] - am[0] * b[1] + b[0] * bxmv[1];
+  K(1, 1) = s - am[1] * b[1] + b[1] * bxmv[1];
+  K(2, 1) = n[0] - am[2] * b[1] + b[2] * bxmv[1];
+  K(0, 2) = n[1] - am[0] * b[2] + b[0] * bxmv[2];
+  K(1, 2) = -n[0] - am[1] * b[2] + b[1] * bxmv[2];
+  K(2, 2) = s - am[2] * b[2] + b[2] * bxmv[2];
+  const Vector3 q = pv - c.damping * mv;
+  Matrix3 L;  // q^𝕁_v⁻¹ (column j: q×e_j/𝕁_j) + ĉv^
+  L.diagonal().setZero();
+  L(1, 0) = q[2] * Ii[3];
+  L(2, 0) = -q[1] * Ii[3];
+  L(0, 1) = -q[2] * Ii[4];
+  L(2, 1) = q[0] * Ii[4];
+  L(0, 2) = q[1] * Ii[5];
+  L(1, 2) = -q[0] * Ii[5];
+  if (c.damping != 0) {
+    const Vector3 cv = c.damping * v;
+    L(1, 0) += cv[2];
+    L(2, 0) -= cv[1];
+    L(0, 1) -= cv[2];
+    L(2, 1) += cv[0];
+    L(0, 2) += cv[1];
+    L(1, 2) -= cv[0];
+  }
+  J.noalias() -= (h * h * kappa) * L.lazyProduct(K);
+  return J;
+}
+
 /// The free node of map Map reduced to ω: evaluate() at ω returns
 /// ‖𝕁^{−½}(F − p)‖² with F the full six rows at ξ = (ω, v(ω)) and writes R(ω);
 /// jacobian() is R' at the last evaluated ω; xi(), momentum() (f = F − ĉ𝕁ξ)
@@ -404,60 +460,13 @@ class ReducedNode<CayleyMap> {
            rv.cwiseAbs2().dot(linear(c_.inv_inertia));
   }
 
-  /// (2.7), entry by entry: b^𝕁_ω − h m_ω^ + Δt b m_ωᵀ + (α𝕁_ω + h(b·m_ω))I − h²κ L K with
-  /// K = κ⁻¹C⁻¹m_v^ = α²m_v^ − α m_v bᵀ + α(b·m_v)I + b(b×m_v)ᵀ  (b^m_v^ = m_v bᵀ − (b·m_v)I)
-  /// and L = q^𝕁_v⁻¹ + ĉv^, q = p_v − ĉm_v; b×m_v is the evaluation's.
+  /// (2.7) at this evaluation (cayley_reduced_jacobian).
   Matrix3 jacobian() const {
-    const double h = 0.5 * c_.dt, alpha = 1 + c_.damping, dt = c_.dt;
-    const double* I = c_.inertia.data();
-    const double* Ii = c_.inv_inertia.data();
-    const Vector3& b = b_;
-    const Vector3& mw = mw_;
-    const double hb = h * b.dot(mw);
-    const double m0 = h * mw[0], m1 = h * mw[1], m2 = h * mw[2];
-    Matrix3 J;
-    J(0, 0) = alpha * I[0] + hb + dt * b[0] * mw[0];
-    J(1, 0) = I[0] * b[2] - m2 + dt * b[1] * mw[0];
-    J(2, 0) = -I[0] * b[1] + m1 + dt * b[2] * mw[0];
-    J(0, 1) = -I[1] * b[2] + m2 + dt * b[0] * mw[1];
-    J(1, 1) = alpha * I[1] + hb + dt * b[1] * mw[1];
-    J(2, 1) = I[1] * b[0] - m0 + dt * b[2] * mw[1];
-    J(0, 2) = I[2] * b[1] - m1 + dt * b[0] * mw[2];
-    J(1, 2) = -I[2] * b[0] + m0 + dt * b[1] * mw[2];
-    J(2, 2) = alpha * I[2] + hb + dt * b[2] * mw[2];
-    const double a2 = alpha * alpha, s = alpha * b.dot(mv_);
-    const Vector3 n = a2 * mv_, am = alpha * mv_;
-    Matrix3 K;
-    K(0, 0) = s - am[0] * b[0] + b[0] * bxmv_[0];
-    K(1, 0) = n[2] - am[1] * b[0] + b[1] * bxmv_[0];
-    K(2, 0) = -n[1] - am[2] * b[0] + b[2] * bxmv_[0];
-    K(0, 1) = -n[2] - am[0] * b[1] + b[0] * bxmv_[1];
-    K(1, 1) = s - am[1] * b[1] + b[1] * bxmv_[1];
-    K(2, 1) = n[0] - am[2] * b[1] + b[2] * bxmv_[1];
-    K(0, 2) = n[1] - am[0] * b[2] + b[0] * bxmv_[2];
-    K(1, 2) = -n[0] - am[1] * b[2] + b[1] * bxmv_[2];
-    K(2, 2) = s - am[2] * b[2] + b[2] * bxmv_[2];
-    const Vector3 q = linear(p_) - c_.damping * mv_;
-    Matrix3 L;  // q^𝕁_v⁻¹ (column j: q×e_j/𝕁_j) + ĉv^
-    L.diagonal().setZero();
-    L(1, 0) = q[2] * Ii[3];
-    L(2, 0) = -q[1] * Ii[3];
-    L(0, 1) = -q[2] * Ii[4];
-    L(2, 1) = q[0] * Ii[4];
-    L(0, 2) = q[1] * Ii[5];
-    L(1, 2) = -q[0] * Ii[5];
-    if (c_.damping != 0) {
-      const Vector3 cv = c_.damping * linear(xi_);
-      L(1, 0) += cv[2];
-      L(2, 0) -= cv[1];
-      L(0, 1) -= cv[2];
-      L(2, 1) += cv[0];
-      L(0, 2) += cv[1];
-      L(1, 2) -= cv[0];
-    }
-    J.noalias() -= (h * h * kappa_) * L.lazyProduct(K);
-    return J;
+    return cayley_reduced_jacobian(b_, mw_, mv_, bxmv_, kappa_, linear(xi_), linear(p_), c_);
   }
+
+  /// Exact and cheap: Newton needs no other.
+  Matrix3 approximate_jacobian() const { return jacobian(); }
 
   const Vector6& xi() const { return xi_; }
   const Vector6& momentum() const { return momentum_; }
@@ -570,6 +579,19 @@ class ReducedNode<ExpMap> {
     return J;
   }
 
+  /// The Cayley node's R' (2.7) at this evaluation's ω, m_v and q: both maps
+  /// have dτ⁻¹_x = I − ½ad_x + O(|x|²), so it is R' (2.8) to O(|x|²) relative
+  /// (a Newton step with it contracts the residual by that factor) at a
+  /// fifth of the cost.
+  Matrix3 approximate_jacobian() const {
+    const double alpha = 1 + c_.damping;
+    const Vector3 b = 0.5 * xw_;
+    const double kappa = 1 / (alpha * (alpha * alpha + b.squaredNorm()));
+    const Vector3 mw = angular(c_.inertia).cwiseProduct(angular(xi_));
+    return cayley_reduced_jacobian(b, mw, mv_, Vector3(b.cross(mv_)), kappa, linear(xi_),
+                                   linear(p_), c_);
+  }
+
   const Vector6& xi() const { return xi_; }
   const Vector6& momentum() const { return momentum_; }
 
@@ -619,7 +641,8 @@ int newton3(Vector3* x, Vector3* r, double* e, double tolerance, int max_iterati
 
 /// Newton (2.6) on a reduced node: starts from the predictor w_pred of (2.9)
 /// if its residual is below e_prev, the one at ξ^{j−1} (w_prev), else from
-/// w_prev; then newton3 on e = ‖𝕁^{−½}(F − p)‖²/scale2 (scale2 = ‖𝕁^{−½}p‖² > 0).
+/// w_prev; then newton3 on e = ‖𝕁^{−½}(F − p)‖²/scale2 (scale2 = ‖𝕁^{−½}p‖² > 0),
+/// with node.approximate_jacobian() until an iteration gains less than 100×.
 /// *residual is the relative residual, as TinySolver's.
 template <typename Node>
 bool reduced_newton(Node& node, const Vector3& w_pred, const Vector3& w_prev, double e_prev,
@@ -634,10 +657,22 @@ bool reduced_newton(Node& node, const Vector3& w_pred, const Vector3& w_prev, do
     e = node.evaluate(w, &r);
   }
   e *= inv_scale2;
+  // Quasi-Newton with node.approximate_jacobian() while every iteration gains
+  // at least 100× in the residual (1e-4 in e), Newton with R' from the first
+  // poorer one on: which equations are solved, and to what test, is the same.
+  bool exact = false;
+  double e_before = e;
   *iterations = newton3(
       &w, &r, &e, tolerance, max_iterations,
-      [&](const Vector3& x, Vector3* rx) { return node.evaluate(x, rx) * inv_scale2; },
-      [&](const Vector3&, const Vector3& rx) { return solve3(node.jacobian(), rx); });
+      [&](const Vector3& x, Vector3* rx) {
+        const double e_new = node.evaluate(x, rx) * inv_scale2;
+        if (!(e_new < 1e-4 * e_before)) exact = true;
+        e_before = e_new;
+        return e_new;
+      },
+      [&](const Vector3&, const Vector3& rx) {
+        return solve3(exact ? node.jacobian() : node.approximate_jacobian(), rx);
+      });
   *residual = std::sqrt(e);
   return *residual <= tolerance;  // false for NaN (a non-finite ξ gives a non-finite residual)
 }
@@ -670,7 +705,8 @@ namespace detail {
 
 template <typename Map>
 Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6& inertia, double dt,
-                              double damping, Vector3* v, Matrix3* jacobian) {
+                              double damping, Vector3* v, Matrix3* jacobian,
+                              Matrix3* approximate) {
   const Vector6 inv_inertia = inertia.cwiseInverse();
   const NodeConstants c{inertia, inv_inertia, dt, damping};
   ReducedNode<Map> node(p, c);
@@ -678,13 +714,14 @@ Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6&
   node.evaluate(w, &r);
   if (v) *v = linear(node.xi());
   if (jacobian) *jacobian = node.jacobian();
+  if (approximate) *approximate = node.approximate_jacobian();
   return r;
 }
 
 template Vector3 reduced_node_residual<CayleyMap>(const Vector3&, const Vector6&, const Vector6&,
-                                                  double, double, Vector3*, Matrix3*);
+                                                  double, double, Vector3*, Matrix3*, Matrix3*);
 template Vector3 reduced_node_residual<ExpMap>(const Vector3&, const Vector6&, const Vector6&,
-                                               double, double, Vector3*, Matrix3*);
+                                               double, double, Vector3*, Matrix3*, Matrix3*);
 
 }  // namespace detail
 

@@ -73,7 +73,13 @@
 /// </pre>
 /// kept when its residual is below that of ξ^{j−1} (else Newton starts from
 /// ω^{j−1}, as TinySolver does). Its error is O(Δt|ξ|) times that of ξ^{j−1},
-/// so one Newton step usually reaches round-off. The step's F(ξ), its pose
+/// so one Newton step usually reaches round-off. The exp node iterates with
+/// the Cayley form (2.7) of R' at the same ω, m_v and q, a fifth of the cost
+/// of (2.8): both maps have dτ⁻¹_x = I − ½ad_x + O(|x|²), so the two differ by
+/// O(|x|²) relative and each such step contracts the residual by that factor
+/// (tests/exp_jacobian_test.cpp measures the order). From the first iteration
+/// that gains less than 100× in the residual on, it uses (2.8); the equations
+/// and the stopping test are the same either way. The step's F(ξ), its pose
 /// τ(x) and the coefficients of x_ω are computed once and kept for the commit. A pinned node is the same solve with p_v = 0 (then
 /// m_v = 0, v = 0: its three rotational rows); a driven pin runs Newton with
 /// the 3×3 chained Jacobian of DrivenPinFunction and the same direct solve.
@@ -154,12 +160,15 @@ struct ExplicitNodeEquation {
 
 namespace detail {
 /// The native solver's reduced node equation (2.5)–(2.8): R(ω) = F_ω(ω, v(ω)) − p_ω
-/// with v(ω) from (2.5) (returned in *v) and, if `jacobian` is non-null, R'(ω).
-/// `damping` is ½cΔt. Exposed for tests/exp_jacobian_test.cpp, which checks R'
-/// against the Schur complement of the ceres::Jet Jacobian of (2.2).
+/// with v(ω) from (2.5) (returned in *v), if `jacobian` is non-null R'(ω), and
+/// if `approximate` is non-null the matrix the Newton iteration starts with
+/// (exp: (2.7) at this ω; Cayley: R' itself). `damping` is ½cΔt. Exposed for
+/// tests/exp_jacobian_test.cpp, which checks R' against the Schur complement
+/// of the ceres::Jet Jacobian of (2.2), and the approximation's order.
 template <typename Map>
 Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6& inertia, double dt,
-                              double damping, Vector3* v, Matrix3* jacobian);
+                              double damping, Vector3* v, Matrix3* jacobian,
+                              Matrix3* approximate = nullptr);
 }  // namespace detail
 
 /// The explicit scheme for retraction Map.

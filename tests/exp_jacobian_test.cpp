@@ -297,5 +297,52 @@ TEST(ReducedNodeJacobian, CayleyMatchesSchurComplementOfJet) {
   EXPECT_LE(worst, kTolerance);
 }
 
+// The exp node's Newton iteration starts with the Cayley form (2.7) of R' at
+// the same ω: both maps have dτ⁻¹_x = I − ½ad_x + O(|x|²), so the two must
+// differ by O(|x|²) relative, x = Δtξ (with and without damping, free and
+// pinned). Halving x must quarter the difference (observed order in [1.8, 2.2])
+// and the difference stay below |x|²; for Cayley the two are the same matrix.
+TEST(ReducedNodeJacobian, ExpApproximationIsSecondOrderInTheStep) {
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> unit(-1, 1), near_one(0.5, 2);
+  double worst_order = 0, best_order = 10;
+  for (int rep = 0; rep < 40; ++rep) {
+    const double dt = 1e-3;
+    const double damping = rep % 2 == 0 ? 0.0 : 0.05;
+    const bool pinned = rep % 5 == 0;
+    Vector6 inertia;
+    for (int i = 0; i < 6; ++i) inertia[i] = near_one(rng);
+    Vector6 dir;
+    for (int i = 0; i < 6; ++i) dir[i] = unit(rng);
+    if (pinned) dir.tail<3>().setZero();
+    dir.normalize();
+    double previous = 0;
+    for (const double size : {0.2, 0.1, 0.05, 0.025}) {  // |Δtξ|
+      const Vector6 xi = (size / dt) * dir;
+      Vector6 p = testing::autodiff_momentum<ExpMap>(xi, inertia, dt, nullptr);
+      p += damping * inertia.cwiseProduct(xi);
+      for (int i = 0; i < 3; ++i) p[i] *= 1 + 0.1 * unit(rng);
+      Vector3 v;
+      Matrix3 J, Ja;
+      detail::reduced_node_residual<ExpMap>(xi.head<3>(), p, inertia, dt, damping, &v, &J, &Ja);
+      const double diff = (Ja - J).norm() / J.norm();
+      EXPECT_LE(diff, size * size) << "rep " << rep << " |x| " << size;
+      if (previous > 0) {
+        const double order = std::log2(previous / diff);
+        worst_order = std::max(worst_order, order);
+        best_order = std::min(best_order, order);
+        EXPECT_GE(order, 1.8) << "rep " << rep << " |x| " << size;
+        EXPECT_LE(order, 2.2) << "rep " << rep << " |x| " << size;
+      }
+      previous = diff;
+      Matrix3 Jc, Jca;
+      detail::reduced_node_residual<CayleyMap>(xi.head<3>(), p, inertia, dt, damping, &v, &Jc, &Jca);
+      EXPECT_EQ(Jc, Jca);
+    }
+  }
+  std::cout << "observed order of the approximate exp node Jacobian: " << best_order << " … "
+            << worst_order << "\n";
+}
+
 }  // namespace
 }  // namespace liebeam
