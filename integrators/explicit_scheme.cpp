@@ -287,7 +287,8 @@ struct NodeConstants {
   const Vector6& inertia;      ///< diag 𝕁
   const Vector6& inv_inertia;  ///< diag 𝕁⁻¹
   double dt;
-  double damping;  ///< ĉ = ½cΔt of (2.4)
+  double damping;    ///< ĉ = ½cΔt of (2.4)
+  double inv_alpha;  ///< 1/α = 1/(1 + ĉ)
 };
 
 /// Cross-product form of dexp⁻¹_xᵀm (ExpMap::dtau_inv_transpose_times) from
@@ -507,9 +508,9 @@ class ReducedNode<ExpMap> {
     d_ = detail::so3_dinv_coefficient(theta2_);
     // (2.5) with γ = d.
     const double g = alpha - d_ * theta2_, inv_D = 1 / (g * g + 0.25 * theta2_);
-    a0_ = 1 / alpha;
+    a0_ = c_.inv_alpha;
     a1_ = -0.5 * inv_D;
-    a2_ = (0.25 - d_ * g) * inv_D * a0_;  // one division where three were
+    a2_ = (0.25 - d_ * g) * inv_D * a0_;  // one division (1/α is the scheme's)
     const Vector3 pv = linear(p_), wp = xw_.cross(pv);
     mv_ = a0_ * pv + a1_ * wp + a2_ * xw_.cross(wp);
     const Vector3 v = mv_.cwiseProduct(linear(c_.inv_inertia));
@@ -583,10 +584,10 @@ class ReducedNode<ExpMap> {
   /// have dτ⁻¹_x = I − ½ad_x + O(|x|²), so it is R' (2.8) to O(|x|²) relative
   /// (a Newton step with it contracts the residual by that factor) at a
   /// fifth of the cost.
+  /// (κ = 1/α³ there: its |b|² is of the order dropped.)
   Matrix3 approximate_jacobian() const {
-    const double alpha = 1 + c_.damping;
     const Vector3 b = 0.5 * xw_;
-    const double kappa = 1 / (alpha * (alpha * alpha + b.squaredNorm()));
+    const double kappa = c_.inv_alpha * c_.inv_alpha * c_.inv_alpha;
     const Vector3 mw = angular(c_.inertia).cwiseProduct(angular(xi_));
     return cayley_reduced_jacobian(b, mw, mv_, Vector3(b.cross(mv_)), kappa, linear(xi_),
                                    linear(p_), c_);
@@ -708,7 +709,7 @@ Vector3 reduced_node_residual(const Vector3& w, const Vector6& p, const Vector6&
                               double damping, Vector3* v, Matrix3* jacobian,
                               Matrix3* approximate) {
   const Vector6 inv_inertia = inertia.cwiseInverse();
-  const NodeConstants c{inertia, inv_inertia, dt, damping};
+  const NodeConstants c{inertia, inv_inertia, dt, damping, 1 / (1 + damping)};
   ReducedNode<Map> node(p, c);
   Vector3 r;
   node.evaluate(w, &r);
@@ -863,6 +864,7 @@ ExplicitScheme<Map>::ExplicitScheme(Discretisation disc, const InitialConditions
   kelvin_voigt_ = damping.has_kelvin_voigt();
   viscous_ = damping.kelvin_voigt.cwiseProduct(d.stiffness()) / dt;
   half_c_dt_ = 0.5 * damping.mass_proportional * dt;
+  inv_alpha_ = 1 / (1 + half_c_dt_);
   if (kelvin_voigt_) {
     // η^{−1}: strains of g^{−1} = g^0 τ(−Δt ξ(0)); update_stress below then
     // forms λ_v^0 from η^0 − η^{−1} and keeps both.
@@ -944,8 +946,8 @@ bool ExplicitScheme<Map>::solve_node(int a, const Vector6& p, Vector6* xi, NodeS
     const Vector6 r_prev = momentum_[a] + half_c_dt_ * inertia.cwiseProduct(*xi) - rhs;
     const Vector3 w_prev = angular(*xi);
     const Vector3 w_pred =
-        w_prev - angular(r_prev).cwiseProduct(angular(inv_inertia_)) / (1 + half_c_dt_);
-    const NodeConstants c{inertia, inv_inertia_, o.dt, half_c_dt_};
+        w_prev - inv_alpha_ * angular(r_prev).cwiseProduct(angular(inv_inertia_));
+    const NodeConstants c{inertia, inv_inertia_, o.dt, half_c_dt_, inv_alpha_};
     ReducedNode<Map> node(rhs, c);
     const bool ok = reduced_newton(node, w_pred, w_prev, r_prev.cwiseAbs2().dot(inv_inertia_),
                                    o.tolerance, scale2, o.max_iterations, iterations, residual);

@@ -228,6 +228,7 @@ class ExplicitScheme final : public Integrator {
   /// Damping: diag(τ)ℂ/Δt of (2.3), ½cΔt of (2.4), and whether each is on.
   Vector6 viscous_ = Vector6::Zero();
   double half_c_dt_ = 0;
+  double inv_alpha_ = 1;  ///< 1/(1 + ½cΔt)
   bool kelvin_voigt_ = false;
   /// Strains η^{j−1}, η^j and viscous stress λ_v^j of every element (Kelvin–Voigt only).
   std::vector<Vector6> eta_prev_, eta_, lambda_v_;
