@@ -167,7 +167,8 @@ struct CayleyMap {
 ///   J⁻¹      = I − ω^/2 + (1 − θ sinθ / (2(1−cosθ)))/θ² ω^²
 /// </pre>
 /// Q(ω, v) is Barfoot's (State Estimation for Robotics, eq. 7.86). All
-/// coefficients switch to Taylor series (in θ², to θ¹⁶) for θ < 1 (θ < 0.5
+/// coefficients switch to Taylor series (in θ², to θ¹⁶, fewer terms below
+/// θ² = 1e-2: detail::with_series_length) for θ < 1 (θ < 0.5
 /// for J⁻¹), where the closed forms lose digits to cancellation; log reads
 /// the axis from the symmetric part of R near θ = π.
 struct ExpMap {
