@@ -12,7 +12,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <map>
+#include <string>
 #include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "integrators/driven_pin.hpp"
 #include "integrators/energy_momentum_element.hpp"
@@ -138,6 +142,7 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
     test::Rng rng;
     double worst_conditioned = 0, worst_singular_hand = 0, worst_singular_jet = 0;
     int seen_c[3] = {0, 0, 0}, seen_d[3] = {0, 0, 0};  // off, blending, on
+    std::map<std::string, std::vector<std::pair<double, double>>> singular_values;  // hand, Jet
     // Well-conditioned states: hand and Jet Jacobians agree to ≤ 1e-9 of the
     // Jacobian's size (both at round-off of the extended reference). Near
     // the removable singularities (nearly rigid increments, inside either
@@ -148,6 +153,9 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
     // extended reference as the Jet one over all such states (within 4×),
     // and state by state within 100× or 1e-6 (which one of the two double
     // results rounds closer is chance; a wrong derivative is off by O(1)).
+    // The force values, state by state, within 100× of the Jet's distance or
+    // of its median over the regime's states: one Jet result that happens to
+    // round 100× closer than usual is chance too.
     auto record = [&](const Comparison& c, const char* regime, bool conditioned) {
       SCOPED_TRACE(regime);
       if (std::getenv("LIEBEAM_JACOBIAN_DEBUG"))
@@ -162,7 +170,7 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
         worst_conditioned = std::max(worst_conditioned, c.hand_vs_jet);
       } else {
         EXPECT_LE(c.hand_jacobian, std::max(100 * c.jet_jacobian, 1e-6));
-        EXPECT_LE(c.hand_value, std::max(100 * c.jet_value, 1e-10));
+        singular_values[regime].emplace_back(c.hand_value, c.jet_value);
         worst_singular_hand = std::max(worst_singular_hand, c.hand_jacobian);
         worst_singular_jet = std::max(worst_singular_jet, c.jet_jacobian);
       }
@@ -254,6 +262,15 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
               << seen_c[1] << "/" << seen_c[2] << ", (3.8) " << seen_d[0] << "/" << seen_d[1]
               << "/" << seen_d[2] << "\n";
     EXPECT_LE(worst_singular_hand, 4 * worst_singular_jet + kJacobianTolerance);
+    for (auto& [regime, values] : singular_values) {
+      std::vector<double> jet;
+      for (const auto& v : values) jet.push_back(v.second);
+      std::nth_element(jet.begin(), jet.begin() + jet.size() / 2, jet.end());
+      const double median = jet[jet.size() / 2];
+      for (const auto& [hand, jet_value] : values)
+        EXPECT_LE(hand, std::max({100 * jet_value, 100 * median, 1e-10}))
+            << regime << " (Jet median " << median << ")";
+    }
     for (int k = 0; k < 3; ++k) {
       EXPECT_GT(seen_c[k], 0) << "(3.6) regime " << k << " not exercised";
       EXPECT_GT(seen_d[k], 0) << "(3.8) regime " << k << " not exercised";
