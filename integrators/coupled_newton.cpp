@@ -306,8 +306,9 @@ CoupledSolveReport NewtonSolver::solve(CoupledSystem& s, const CoupledSolveOptio
     const bool poor = !(rel_new < kStallGain * rel);  // gained less than 10×
     rel = rel_new;
     // The stopping rule of the header (a kept Jacobian stops only at its floor).
-    if (fresh ? rel_new <= o.tolerance * o.stop_fraction
-              : (poor && rel_new <= o.tolerance * o.stop_fraction)) {
+    if (rel_new <= o.resolution ||
+        (fresh ? rel_new <= o.tolerance * o.stop_fraction
+               : (poor && rel_new <= o.tolerance * o.stop_fraction))) {
       rep.converged = true;
       break;
     }
@@ -430,7 +431,8 @@ class CeresSolver::Stop final : public ceres::IterationCallback {
     }
     const bool stalled = !(last_.first < kStallGain * previous_);
     previous_ = last_.first;
-    if (last_.first <= options_->tolerance * options_->stop_fraction ||
+    if (last_.first <= options_->resolution ||
+        last_.first <= options_->tolerance * options_->stop_fraction ||
         (stalled && last_.first <= options_->tolerance))
       return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
     if (stalled && sys.within_noise()) {
@@ -543,8 +545,9 @@ CoupledSolveReport CeresSolver::solve(CoupledSystem& s, const CoupledSolveOption
 
 StepStatus solve_time_step(CoupledSolver& solver, CoupledSystem& system,
                            const IntegratorOptions& options, double stop_fraction,
-                           const char* scheme, double t, double dt) {
+                           double resolution, const char* scheme, double t, double dt) {
   CoupledSolveOptions so;
+  so.resolution = resolution;
   so.tolerance = options.tolerance;
   so.max_iterations = options.max_iterations;
   so.reuse_jacobian = options.reuse_jacobian;

@@ -48,12 +48,13 @@
 ///
 /// Stopping rule (both solvers), with ρ = the system's relative residual
 /// (its (3.10)-type test) and the tolerance τ:
-///   stop when ρ ≤ τ · stop_fraction, or when ρ ≤ τ and the last iteration
-///   gained less than 10× (stalled); when stalled above τ after at least one
-///   iteration, accept if the system's round-off test (its (3.14)-type test)
-///   holds; otherwise go on, and fail after max_iterations. After an
-///   iteration with a kept (older) Jacobian the first test asks for a stall
-///   as well: such an iteration converges linearly, its error has a
+///   stop when ρ ≤ resolution (CoupledSolveOptions: a scheme's choice), when
+///   ρ ≤ τ · stop_fraction, or when ρ ≤ τ and the last iteration gained less
+///   than 10× (stalled); when stalled above τ after at least one iteration,
+///   accept if the system's round-off test (its (3.14)-type test) holds;
+///   otherwise go on, and fail after max_iterations. After an iteration with
+///   a kept (older) Jacobian the second test asks for a stall as well: such
+///   an iteration converges linearly, its error has a
 ///   direction that repeats from step to step, and stopping it on a good
 ///   gain leaves a bias that the conserved quantities integrate (2e-12
 ///   against 8e-15 over 2000 implicit steps); stopped at its floor, what is
@@ -149,6 +150,15 @@ struct CoupledSolveOptions {
   /// tolerance only once stalled. 1: stop as soon as ρ ≤ τ (energy–momentum);
   /// 0.01: go on to round-off if Newton still gains (implicit).
   double stop_fraction = 1;
+  /// Stop at once, a kept Jacobian's iteration without a stall, at a
+  /// relative residual ≤ resolution. 0 (implicit): iterate to the floor,
+  /// whose residual the momentum balance integrates. 8ε (energy–momentum):
+  /// its momentum map is (3.2) of the computed ζ, exact whatever the residual,
+  /// and its energy balance moves by r·ζ per step, at ε of the terms'
+  /// magnitudes (piano C4, 1 s: 7.7e-12 of K + V either way, with 3.6
+  /// iterations and 0.07 Jacobians a step against 4.2 and 0.22 going on to
+  /// the floor near 5e-17).
+  double resolution = 0;
   /// Newton only: keep the factorised Jacobian across iterations and steps
   /// while every iteration leaves at most max_contraction of the weighted
   /// residual (√ of the merit ratio); false refreshes it every iteration
@@ -198,13 +208,14 @@ std::unique_ptr<CoupledSolver> make_coupled_solver(NonlinearSolver kind, Coupled
 
 /// One time step's solve as both coupled schemes run it: `solver` on
 /// `system` with the tolerance, iteration cap and Jacobian reuse of
-/// `options` and the given stop_fraction, timed; returns the StepStatus
+/// `options` and the given stop_fraction and resolution, timed; returns the
+/// StepStatus
 /// (iterations, Jacobian evaluations, residual, worst node, solve time; on
 /// failure converged = false and the message "<scheme> solve: <why> (t = …,
 /// dt = …)").
 StepStatus solve_time_step(CoupledSolver& solver, CoupledSystem& system,
                            const IntegratorOptions& options, double stop_fraction,
-                           const char* scheme, double t, double dt);
+                           double resolution, const char* scheme, double t, double dt);
 
 /// The tangent coordinates of a driven pin's unknown x = (ω, v(ω)) (see
 /// driven_pin.hpp): column transform of a Jacobian block in x to one in u,

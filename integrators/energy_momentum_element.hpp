@@ -211,13 +211,15 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   const Se3T<T> h_inv = f.h_inv.cast<T>();
   const T ell(f.ell);
   const Vector6T<T> W6 = f.W6.cast<T>();
-  // (3.5): new relative pose τ_a⁻¹ h τ_b = h τ(ρ).
-  const Se3T<T>& ta = ma.tau;
+  // (3.5): new relative pose τ_a⁻¹ h τ_b = h τ(ρ). Both maps commute with
+  // conjugation, g τ(x) g⁻¹ = τ(Ad_g x), so h⁻¹τ(ζ_a)⁻¹h = τ(−ẑ_a) with
+  // ẑ_a = Ad_{h⁻¹}ζ_a, and τ(ρ) = τ(−ẑ_a) τ(ζ_b): one map and one product
+  // where the inverse and three products were.
   const Se3T<T>& tb = mb.tau;
-  const Se3T<T> ta_inv = ta.inverse();
-  const Se3T<T> ta_inv_h = ta_inv * h;
-  const Se3T<T> h_new = ta_inv_h * tb;
-  const Vector6T<T> rho = Map::tau_inv(Se3T<T>(h_inv * h_new));
+  const Vector6T<T> za_hat = adjoint_action<T>(h_inv, za);
+  const Se3T<T> tau_rho = Se3T<T>(Map::tau(Vector6T<T>(-za_hat))) * tb;
+  const Se3T<T> h_new = h * tau_rho;
+  const Vector6T<T> rho = Map::tau_inv(tau_rho);
   const Vector6T<T> x_new = Map::tau_inv(h_new);
   const Vector6T<T> strain_new = x_new / ell - f.eta0.cast<T>();
   const Vector6T<T> stress_new = f.stiffness.cast<T>().cwiseProduct(strain_new);
@@ -225,9 +227,10 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   // Hand Jacobians: every quantity q has Jq = ∂q/∂z (rows of q, 12 columns).
   if constexpr (kHand) {
     if (J) {
+      const Se3 ta_inv = ma.tau.inverse();
       Matrix6x12& D_hnew = jac->D_hnew;
       D_hnew.leftCols<6>() = -(ta_inv.Ad() * ma.dtau);
-      D_hnew.rightCols<6>() = ta_inv_h.Ad() * mb.dtau;
+      D_hnew.rightCols<6>() = Se3(ta_inv * h).Ad() * mb.dtau;
       jac->J_rho = (Map::dtau_inv(rho) * f.Ad_h_inv) * D_hnew;
       jac->J_energy = (stress_new.transpose() * Map::dtau_inv(x_new)) * D_hnew;
     }
@@ -312,30 +315,30 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       if (J) jac->J_grad += f.viscosity.asDiagonal() * jac->J_rho;
     }
   }
-  // (3.7): D̃ = dτ⁻¹_{ρ_m} [−A, A Ad_h], A = Ad_{h⁻¹ τ(ζ_a/2)⁻¹}, applied
-  // as adjoint/coadjoint actions (no 6×6 products in the value path).
-  const Se3T<T>& ta_half = ma.tau_half;
+  // (3.7): D̃ = dτ⁻¹_{ρ_m} [−A, A Ad_h], A = Ad_Y, Y = h⁻¹ τ(ζ_a/2)⁻¹, applied
+  // as adjoint/coadjoint actions (no 6×6 products in the value path). By
+  // conjugation (above) Yh = τ(−ẑ_a/2), so Y = τ(−ẑ_a/2) h⁻¹.
   const Se3T<T>& tb_half = mb.tau_half;
-  const Se3T<T> Y = h_inv * ta_half.inverse();
-  const Se3T<T> Yh = Y * h;
+  const Se3T<T> Yh = Map::tau(Vector6T<T>(-za_hat / T(2)));
   const Vector6T<T> rho_m = Map::tau_inv(Se3T<T>(Yh * tb_half));
-  // d = ζ_b − Ad_{h⁻¹}ζ_a, the non-rigid part of z (zero exactly on S):
-  // D̃z and Qz are linear in d, so computing them from d loses nothing to
-  // cancellation when z is nearly rigid.
-  const Vector6T<T> d = zb - adjoint_action<T>(h_inv, za);
-  // D̃z = dτ⁻¹_{ρ_m} Ad_Y (Ad_h ζ_b − ζ_a) = dτ⁻¹_{ρ_m} Ad_Y Ad_h d
-  const Vector6T<T> q2 = adjoint_action<T>(Y, Vector6T<T>(adjoint_action<T>(h, d)));
+  // d = ζ_b − ẑ_a, the non-rigid part of z (zero exactly on S): D̃z and Qz
+  // are linear in d, so computing them from d loses nothing to cancellation
+  // when z is nearly rigid.
+  const Vector6T<T> d = zb - za_hat;
+  // D̃z = dτ⁻¹_{ρ_m} Ad_Y (Ad_h ζ_b − ζ_a) = dτ⁻¹_{ρ_m} Ad_{Yh} d
+  const Vector6T<T> q2 = adjoint_action<T>(Yh, d);
   const Vector6T<T> Dz = Map::dtau_inv_times(rho_m, q2);
   const Vector6T<T> defect = rho - Dz;  // ρ − D̃z = O(|z|·|Qz|)
   out->defect_ratio = w_norm(defect) / (kKappa * nu);
-  // D̃ᵀ∇̄Φ: node a −Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ, node b Ad_hᵀ Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ.
+  // D̃ᵀ∇̄Φ: node b Ad_hᵀ Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ = Ad_{Yh}ᵀ v₁, node a
+  // −Ad_Yᵀ v₁ = −Ad_{h⁻¹}ᵀ (node b's): the two cancel in the momentum map to
+  // the rounding of one coadjoint action.
   const Vector6T<T> v1 = Map::dtau_inv_transpose_times(rho_m, grad);
-  const Vector6T<T> pull = coadjoint<T>(Y, v1);
-  out->force_a = -pull;
-  out->force_b = coadjoint<T>(h, pull);
+  out->force_b = coadjoint<T>(Yh, v1);
+  out->force_a = -coadjoint<T>(h_inv, out->force_b);
   if ((c_blend_rounding.array() != 0.0).any()) {
     // |Ad_Yᵀ| |dτ⁻¹_{ρ_m}ᵀ| and |Ad_hᵀ| applied to the c blend's rounding.
-    const Matrix6T<T> AdY = Y.Ad(), Dinv = Map::dtau_inv(rho_m);
+    const Matrix6T<T> AdY = Se3T<T>(Yh * h_inv).Ad(), Dinv = Map::dtau_inv(rho_m);
     Matrix6 Ay, Dm;
     for (int i = 0; i < 6; ++i)
       for (int j = 0; j < 6; ++j) {
@@ -352,7 +355,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       Matrix6x12& J_rhom = jac->J_rhom;
       Matrix6x12& J_q2 = jac->J_q2;
       Matrix6& Dinv_m = jac->Dinv_m;
-      const Matrix6 Ad_Y = Y.Ad();
+      const Matrix6 Ad_Y = Se3(Yh * h_inv).Ad();
       D_Y.leftCols<6>() = -0.5 * (Ad_Y * ma.dtau_half);
       D_Y.rightCols<6>().setZero();
       Dinv_m = Map::dtau_inv(rho_m);
@@ -371,7 +374,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   }
   if (want_B) {
     const Matrix6T<T> Dt = Map::dtau_inv(rho_m);
-    const Matrix6T<T> A = Y.Ad();
+    const Matrix6T<T> A = Se3T<T>(Yh * h_inv).Ad();
     const Matrix6T<T> Da = -(Dt * A);
     const Matrix6T<T> Db = Dt * (A * f.Ad_h.cast<T>());
     for (int i = 0; i < 6; ++i)

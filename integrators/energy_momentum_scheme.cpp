@@ -649,7 +649,7 @@ StepStatus EnergyMomentumScheme<Map>::do_step(double h) {
   scale_pending_ = true;  // residual_scale() from the solve's first evaluation
   kept_ = -1;
   StepStatus status =
-      detail::solve_time_step(*solver_, *this, options(), 1, "energy-momentum", t, h);
+      detail::solve_time_step(*solver_, *this, options(), 1, 8 * kEps, "energy-momentum", t, h);
   if (!status.converged) return status;  // state unchanged
   // Commit (3.1)–(3.2) from the terms at the solution (current(): the solver
   // leaves the system evaluated at its final iterate).

@@ -406,7 +406,7 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
   // Go on below the tolerance while Newton still gains: the momentum map
   // then drifts by round-off only (header, stopping test).
   StepStatus status =
-      detail::solve_time_step(*solver_, *this, options(), 0.01, "implicit", t, dt);
+      detail::solve_time_step(*solver_, *this, options(), 0.01, 0, "implicit", t, dt);
   if (!status.converged) return status;  // state unchanged
 
   // Commit: g^{j+1} = g^j τ(Δt ξ^j); kinetic part of p^{j+1} (3.3), formed as

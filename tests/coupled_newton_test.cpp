@@ -170,15 +170,18 @@ TEST(NativeAndCeresString, StruckPianoStringSameStepsAndEnergyBalance) {
             << " (tolerance 1e-11 vs 1e-13: " << resolution.rotation << "); energy balance native "
             << n.max_balance_error << ", ceres " << c.max_balance_error << "\n";
   EXPECT_GT(c.max_displacement, 1e-4);  // struck: the string moves
+  // Same poses to ≤ 1e-10 (of L, and in rotation). Native Newton goes on
+  // below the tolerance (to 8ε, CoupledSolveOptions::resolution) where
+  // Levenberg–Marquardt stops at it, so the two differ by what 1e-13 resolves.
   EXPECT_LE(d.position, 1e-10);
-  EXPECT_LE(d.rotation, 2 * resolution.rotation);
+  EXPECT_LE(d.rotation, 1e-10);
   EXPECT_LE(resolution.rotation, 1e-7);
   EXPECT_LE(n.max_balance_error, 1e-10);
   EXPECT_LE(c.max_balance_error, 1e-10);
-  // The string's rounding floor lies above 1e-13: most steps end where a
-  // kept Jacobian stalls at a point that passes the round-off test, without
-  // a fresh Jacobian to confirm the floor (249 evaluations in 2000 steps;
-  // 1196 when every such stall refreshed it).
+  // A kept Jacobian serves most steps: no fresh one just to confirm a point
+  // at its floor or at the resolution of its terms.
+  std::cout << "struck string: " << n.jacobian_evaluations << " Jacobians in " << n.steps
+            << " steps\n";
   EXPECT_LE(n.jacobian_evaluations, n.steps / 4);
 }
 
