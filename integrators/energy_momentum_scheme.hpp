@@ -30,7 +30,11 @@
 ///   F̄_(a,b) += Bᵀ ∇̄Φ_e
 /// </pre>
 /// Qz = Q(0, d) and D̃z are computed from d = ζ_b − Ad_{h⁻¹}ζ_a, which is
-/// exactly zero on S (no cancellation for nearly rigid z).
+/// exactly zero on S (no cancellation for nearly rigid z). Both maps commute
+/// with conjugation, g τ(x) g⁻¹ = τ(Ad_g x), so the relative increments are
+/// formed without products by h: τ(ρ) = τ(−ẑ_a) τ(ζ_b) and, in (3.7),
+/// Ad_{h⁻¹τ(ζ_a/2)⁻¹h} = Ad_{τ(−ẑ_a/2)}, ẑ_a = Ad_{h⁻¹}ζ_a. ρ and ρ_m then
+/// round at ε|ζ|, not at ε(ℓ + |h.r|).
 /// Q is the W-orthogonal projector along S = range [I; Ad_{h⁻¹}] (the rigid
 /// increments ζ_a = Ad_{g_a⁻¹}χ, on which ρ ≡ 0), W = diag(ℓ²I₃, I₃) per node
 /// (units of length²). Then
@@ -46,9 +50,10 @@
 ///       variants measured second order (tests: 2.005 here, 1.96–1.98 for
 ///       D(z/2)Q on the same run); this one costs a third of the time.
 ///
-/// Removable singularities. ν = ε(ℓ + |h.r| + |ζ_a|_W + |ζ_b|_W) is the absolute
-/// rounding of ρ in the W-norm (pose products round at ε times their
-/// translations); κ_c = 4, κ = 64:
+/// Removable singularities. ν = ε(ℓ + |h.r| + |ζ_a|_W + |ζ_b|_W) bounds the
+/// absolute rounding of ρ in the W-norm (pose products round at ε times their
+/// translations; by conjugation ρ itself rounds well below it, so ν and the
+/// thresholds built on it are conservative); κ_c = 4, κ = 64:
 ///   - (3.6): with c₀ = κ_c(ε(|Φ_e(ρ)| + |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν) the
 ///     correction is multiplied by σ(|c|/c₀), σ = 0 below 1, 1 above 2,
 ///     3u² − 2u³ (u = |c|/c₀ − 1) between. The energy error this leaves is
@@ -154,11 +159,11 @@
 /// O(|z|) quantities that each round at ν, so it carries an absolute error ν
 /// while ∂(ρ − D̃z)/∂z = O(|z|) is small. Times |∇̄Φ_e| this is a force error
 /// ν|∇̄Φ_e|/|Qz|_W, independent of the motion's size when the element is
-/// prestressed (|∇̄Φ_e| ≈ T). Piano C4 string (T = 670 N, 25 elements,
-/// Δt = 1/44100 s, mm motion): with a dense QR Newton step the residual stalls
-/// at 1.3e-13 … 1.6e-13 of s_a in the rotational rows (a moment error
-/// ~2.5e-11 N·m between elements' moments of 1.5e-2 N·m) where the Jacobian
-/// term alone predicts 1.7e-14; the q term gives 1e-13 … 1e-12 there.
+/// prestressed (|∇̄Φ_e| ≈ T). Since ρ and D̃z are formed by conjugation
+/// ((3.5), (3.7)) they round well below ν, and (3.14) is an upper bound: on
+/// the piano C4 string (T = 670 N, 25 elements, Δt = 1/44100 s, mm motion)
+/// the q term allows 1e-13 … 1e-12 of s_a, and Newton goes on down to about
+/// 5e-17 (with products by h, it stalled at 1.3e-13 … 1.6e-13).
 /// The C¹ blend weights of (3.6)/(3.8) and their derivatives round too; their
 /// contribution (the blend's σ' times the rounding of its argument, times
 /// the difference of the two blended forces) is added to q_e,a.

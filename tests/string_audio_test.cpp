@@ -39,8 +39,8 @@ tension = 670.0
   if (!losses.empty()) t += "[losses]\n" + losses + "\n";
   t += "[audio]\nsample_rate = 44100\n" + audio + "\n";
   if (!initial.empty()) t += "[initial]\n" + initial + "\n";
-  // 1e-10: the energy–momentum solve stalls at 1e-13 … 2e-12 on the struck string
-  // (README, "Known limitation: the solver tolerance").
+  // 1e-10: these tests check the audio path, not the solve (docs/sound.md,
+  // "The solver tolerance").
   t += "[integrator]\nscheme = \"" + scheme + "\"\nmap = \"cayley\"\ntolerance = 1e-10\n";
   return t;
 }

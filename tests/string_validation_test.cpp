@@ -202,15 +202,12 @@ TEST(StringValidation, TwoModesDriveTheAxialSumFrequency) {
 // energy is exact to 1e-12 of K + V (the target; measured 1.2e-13). At
 // millimetre amplitudes it is not: each step's energy changes by ~1e-14 of
 // K + V (~70 ε), with a sign bias that accumulates over a quarter period
-// (7.2e-12 at 5 mm, 4.7e-12 at 2 mm at tolerance 1e-13, as at 1e-11 with the
-// same solver; 4.2e-12 and 4.0e-12 with the solver before the 1/tolerance row
-// weights and (3.14)'s rank-one rounding) and returns (bounded over 17640 steps,
-// long test). It does not depend on the solver tolerance (1e-13 … 1e-10) nor
-// on the removable-singularity threshold of (3.6) (κ = 64 or 8): it is the
-// residual's round-off floor, ~1e-12 of the cancelling terms, where the
-// solve stalls at these amplitudes (docs/sound.md, "Known limitation: the
-// solver tolerance"). Bound there: 1e-11 of K + V (stated, instead of the
-// 1e-12 target).
+// (7.1e-12 at 5 mm, 4.7e-12 at 2 mm) and returns (bounded over 17640 steps,
+// long test). It depends neither on the solver tolerance (1e-13 … 1e-10),
+// nor on the solve's floor (about 5e-17 of the terms), nor on the
+// removable-singularity threshold κ_c of (3.6) (3 or 4); its cause is not
+// identified (docs/validation.md). Bound there: 1e-11 of K + V (stated,
+// instead of the 1e-12 target).
 TEST(StringValidation, EnergyMomentumConservesTheEnergy) {
   for (double A : {0.5e-3, 2e-3, 5e-3}) {
     const testing::ModeOneRun m = testing::run_mode_one(c4(), kDt, A, 4, false, true);

@@ -16,18 +16,10 @@
 
 namespace liebeam::testing {
 
-/// The energy–momentum solve's scaled residual (3.10) stalls near 1e-12 on
-/// the first steps at millimetre amplitudes, higher for larger N and A, and
-/// not at a fixed floor (README "Known limitation: the solver tolerance").
-/// Measured: step 0 at A = 2 mm, 1.06e-12 (N = 20) and 1.2e-11 (N = 100);
-/// N = 100 at 5e-11: 7 mm fails at step 311 (7.1e-11); at 1e-10: 5 mm fails
-/// at step 645 (2.25e-10). The runs at finite amplitude stop at this
-/// tolerance (everything here converges with it). Their energy error does
-/// not depend on it (the same from 3e-12 to 1e-10 at N = 20, 2 and 5 mm).
-/// Since (3.14) counts the rounding of (3.8)'s rank-one term (the prestress
-/// over |Qz|), N = 20 (this file's fast runs) converges at the default 1e-13
-/// (the energy errors unchanged: 1.2e-13, 4.7e-12, 7.2e-12 at 0.5, 2, 5 mm);
-/// N = 50 … 200 (long runs) were not re-measured and keep their tolerance.
+/// The solver tolerance of the nonlinear string runs: the default 1e-13 for
+/// N ≤ 20 (the fast runs), 1e-11 (N ≤ 50) and 5e-11 above (the long runs,
+/// not measured at the default). The energy errors do not depend on it (the
+/// same from 3e-12 to 1e-10 at N = 20, 2 and 5 mm).
 double nonlinear_tolerance(int elements);
 
 /// Kirchhoff–Carrier shift of partial j when partials 1..count all have peak
