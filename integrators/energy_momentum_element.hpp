@@ -213,8 +213,9 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   const Vector6T<T> W6 = f.W6.cast<T>();
   // (3.5): new relative pose τ_a⁻¹ h τ_b = h τ(ρ). Both maps commute with
   // conjugation, g τ(x) g⁻¹ = τ(Ad_g x), so h⁻¹τ(ζ_a)⁻¹h = τ(−ẑ_a) with
-  // ẑ_a = Ad_{h⁻¹}ζ_a, and τ(ρ) = τ(−ẑ_a) τ(ζ_b): one map and one product
-  // where the inverse and three products were.
+  // ẑ_a = Ad_{h⁻¹}ζ_a, and τ(ρ) = τ(−ẑ_a) τ(ζ_b). ρ then rounds at ε|ζ|,
+  // not at ε(ℓ + |h.r|) as h⁻¹τ(ζ_a)⁻¹hτ(ζ_b) does, and costs a map and one
+  // product where an inverse and two products were.
   const Se3T<T>& tb = mb.tau;
   const Vector6T<T> za_hat = adjoint_action<T>(h_inv, za);
   const Se3T<T> tau_rho = Se3T<T>(Map::tau(Vector6T<T>(-za_hat))) * tb;

@@ -582,8 +582,8 @@ class ReducedNode<ExpMap> {
 
   /// The Cayley node's R' (2.7) at this evaluation's ω, m_v and q: both maps
   /// have dτ⁻¹_x = I − ½ad_x + O(|x|²), so it is R' (2.8) to O(|x|²) relative
-  /// (a Newton step with it contracts the residual by that factor) at a
-  /// fifth of the cost.
+  /// (a Newton step with it contracts the residual by that factor) at under
+  /// a third of the cost.
   /// (κ = 1/α³ there: its |b|² is of the order dropped.)
   Matrix3 approximate_jacobian() const {
     const Vector3 b = 0.5 * xw_;

@@ -74,8 +74,8 @@
 /// kept when its residual is below that of ξ^{j−1} (else Newton starts from
 /// ω^{j−1}, as TinySolver does). Its error is O(Δt|ξ|) times that of ξ^{j−1},
 /// so one Newton step usually reaches round-off. The exp node iterates with
-/// the Cayley form (2.7) of R' at the same ω, m_v and q, a fifth of the cost
-/// of (2.8): both maps have dτ⁻¹_x = I − ½ad_x + O(|x|²), so the two differ by
+/// the Cayley form (2.7) of R' at the same ω, m_v and q, under a third of the
+/// cost of (2.8): both maps have dτ⁻¹_x = I − ½ad_x + O(|x|²), so the two differ by
 /// O(|x|²) relative and each such step contracts the residual by that factor
 /// (tests/exp_jacobian_test.cpp measures the order). From the first iteration
 /// that gains less than 100× in the residual on, it uses (2.8); the equations
