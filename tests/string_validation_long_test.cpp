@@ -60,14 +60,14 @@ TEST(StringValidationLong, SmallAmplitudePartialsAtN200) {
   }
 }
 
-// 2. N = 100, Δt = 1/176400: glide from 1 to 5 mm (1 to 24 cents), the
+// 2. N = 100, Δt = 1/176400: glide from 1 to 7 mm (1 to 46 cents), the
 // elliptic backbone and its first order within 3 % of the shift (measured
-// +0.37 … +0.39 % over the elliptic form at every amplitude; +0.77 % at
-// N = 20). 7 mm is left out: its solve stalls (nonlinear_tolerance()).
+// +0.36 … +0.39 % over the elliptic form at every amplitude; +0.77 % at
+// N = 20; the first order −1.2 % at 7 mm).
 TEST(StringValidationLong, PitchGlideAtN100) {
   const testing::TestString& s = c4(100);
   const double f0 = testing::run_mode_one(s, kDt, 1e-6, 4).frequency;
-  for (double A : {1e-3, 2e-3, 3.5e-3, 5e-3}) {
+  for (double A : {1e-3, 2e-3, 3.5e-3, 5e-3, 7e-3}) {
     const testing::Glide g = testing::measure_glide(s, kDt, f0, A, 4);
     std::printf("[ glide    ] N=100 A %.2f mm (peak %.5f mm): f %.6f Hz vs %.6f Hz: shift %.5e "
                 "(%.2f cents), elliptic %.5e (%+.2f %%), first order %.5e (%+.2f %%)\n",
@@ -109,9 +109,8 @@ TEST(StringValidationLong, PhantomPartialsAtN100) {
 }
 
 // 4. N = 50, 0.1 s: energy–momentum lossless and damped (the balance
-// K + V + D; at 2 mm the bound of the fast test's 4a, 1e-11 of K + V — the
-// residual's round-off floor — and 3e-11 with damping, see below), implicit at 0.9 × 2√(ρJ₂/T) (bounded: equal
-// peaks in both halves).
+// K + V + D; at 2 mm the bound of the fast test's 4a, 1e-11 of K + V, for
+// both), implicit at 0.9 × 2√(ρJ₂/T) (bounded: equal peaks in both halves).
 TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
   const testing::TestString& s = c4(50);
   const double periods = 0.1 * s.transverse[0].frequency_hz;
@@ -134,9 +133,7 @@ TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
                 "%.3e, /K(0) %.3e; halves %.3e / %.3e of K(0)\n", e.steps, e.dissipated_share,
                 e.vs_total, e.vs_vibration, e.first_half, e.second_half);
     EXPECT_GT(e.dissipated_share, 0.8);
-    // Measured 1.15e-11: the per-step round-off of 4a keeps its sign bias
-    // while the oscillation decays (it does not return as in the lossless run).
-    EXPECT_LT(e.vs_total, 3e-11);
+    EXPECT_LT(e.vs_total, 1e-11);  // measured 2.6e-12
   }
   {
     const double limit = 2 * std::sqrt(s.model().properties.inertia[1] / s.tension());

@@ -10,10 +10,6 @@
 
 namespace liebeam::testing {
 
-double nonlinear_tolerance(int elements) {
-  return elements <= 20 ? 1e-13 : elements <= 50 ? 1e-11 : 5e-11;
-}
-
 double cross_mode_shift(const TestString& s, int j, int count, double A) {
   const double c = s.EA() / s.tension() * std::pow(std::numbers::pi * A / s.length(), 2);
   double shift = 3.0 / 32.0 * c * j * j;
@@ -52,7 +48,6 @@ std::vector<Partial> measure_partials(const TestString& s, double dt, int count,
 ModeOneRun run_mode_one(const TestString& s, double dt, double A, double periods,
                         bool axial_fit, bool energy, const Damping& damping) {
   StringRunOptions o;
-  o.tolerance = nonlinear_tolerance(s.elements());
   o.dt = dt;
   o.steps = std::lround(periods / (s.transverse[0].frequency_hz * dt));
   o.amplitudes = {A};
@@ -125,7 +120,6 @@ Phantom measure_phantom_2f1(const TestString& s, double dt, double A, double per
 PhantomSum measure_phantom_sum(const TestString& s, double dt, double A, double periods) {
   StringRunOptions o;
   o.dt = dt;
-  o.tolerance = nonlinear_tolerance(s.elements());
   o.steps = std::lround(periods / (s.transverse[0].frequency_hz * dt));
   o.amplitudes = {A, A};
   o.transverse_node = (3 * s.elements()) / 20;

@@ -16,12 +16,6 @@
 
 namespace liebeam::testing {
 
-/// The solver tolerance of the nonlinear string runs: the default 1e-13 for
-/// N ≤ 20 (the fast runs), 1e-11 (N ≤ 50) and 5e-11 above (the long runs,
-/// not measured at the default). The energy errors do not depend on it (the
-/// same from 3e-12 to 1e-10 at N = 20, 2 and 5 mm).
-double nonlinear_tolerance(int elements);
-
 /// Kirchhoff–Carrier shift of partial j when partials 1..count all have peak
 /// amplitude A [docs/validation.md, "Reference problems: Nonlinear string"]: its own
 /// (3/32)(EA/T0)(jπA/L)² plus Σ_{k≠j} (1/16)(EA/T0)(kπA/L)².
