@@ -124,15 +124,22 @@ endif()
 # ---------------------------------------------------------------- Python module
 # `import liebeam` (python/): pybind11-dev and python3-dev, for Debian's
 # python3 (/usr/bin/python3, whose python3-numpy and python3-pytest the
-# tests use). Built when pybind11 is found; LIEBEAM_BUILD_PYTHON=OFF skips it.
+# tests use). Built when both are found; LIEBEAM_BUILD_PYTHON=OFF skips it.
 option(LIEBEAM_BUILD_PYTHON "Build the Python module (needs pybind11)" ON)
 if(LIEBEAM_BUILD_PYTHON)
   if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python_EXECUTABLE /usr/bin/python3)  # not a python3 earlier on PATH (pyenv, venv)
   endif()
-  set(PYBIND11_FINDPYTHON ON)
-  find_package(pybind11 2.6 CONFIG QUIET)
-  if(pybind11_FOUND)
+  # Python's headers first: pybind11's own search makes them REQUIRED, so
+  # that pybind11-dev without python3-dev would fail the configure.
+  find_package(Python 3 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python_Development.Module_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(NOT Python_Development.Module_FOUND)
+    message(STATUS "liebeam: no Python headers (Debian python3-dev) for ${Python_EXECUTABLE}: the Python module is not built")
+  elseif(pybind11_FOUND)
     # NO_EXTRAS: no link-time optimisation (its serial-LTRANS note is not a
     # warning we keep) and no stripping.
     pybind11_add_module(liebeam_python NO_EXTRAS ${PROJECT_SOURCE_DIR}/python/liebeam_module.cpp)
