@@ -158,6 +158,10 @@ ModesResult compute_modes(const BeamModel& model, RetractionKind map, const std:
   ModesResult out;
   out.dofs = static_cast<int>(lin.mass.size());
   if (out.dofs == 0) return out;
+  if (!lin.mass.allFinite() || !lin.stiffness.allFinite())
+    throw ModesFailure(std::string("the linearised ") +
+                       (lin.mass.allFinite() ? "stiffness" : "mass") +
+                       " matrix is not finite (an input's magnitude overflows double precision)");
   const Eigen::VectorXd s = lin.mass.cwiseSqrt().cwiseInverse();  // M^{-1/2}
   const Eigen::MatrixXd A = s.asDiagonal() * lin.stiffness * s.asDiagonal();
   // Independent blocks: connected components of A's exact non-zeros (the
@@ -192,7 +196,9 @@ ModesResult compute_modes(const BeamModel& model, RetractionKind map, const std:
     for (int i = 0; i < m; ++i)
       for (int j = 0; j < m; ++j) Ab(i, j) = A(dofs[i], dofs[j]);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Ab);
-    if (eig.info() != Eigen::Success) throw std::runtime_error("modes: eigen-solver failed");
+    if (eig.info() != Eigen::Success)
+      throw ModesFailure("the eigen-solver did not converge on a block of " + std::to_string(m) +
+                         " coupled dofs");
     for (int k = 0; k < m; ++k, ++col) {
       lambda[col] = eig.eigenvalues()[k];
       for (int i = 0; i < m; ++i) Phi(dofs[i], col) = s[dofs[i]] * eig.eigenvectors()(i, k);

@@ -79,6 +79,11 @@ run 3 "$L" simulate "$D/w.toml" --set initial.stretch=1e300 --out "$D/b" --quiet
 stderr_is_error "non-finite result: the potential energy is inf at t = 0 s .*initial.stretch = 1e\+300"
 no_inf "$D/b"
 [ "$(cat "$D/b/energy.csv")" = "$HEADER" ] || fail "energy.csv is not its header alone after a non-finite start"
+# modes: a linearisation that overflows is a named failure (exit 3), not an
+# internal error of the eigen-solver.
+"$L" example flying-beam > "$D/f.toml" || fail "example"
+run 3 "$L" modes "$D/f.toml" --set beam.stiffness.EI2=1e308 --out "$D/c" --quiet
+stderr_is_error "the linearised stiffness matrix is not finite .*overflow.*inputs of extreme magnitude: beam.stiffness.EI2 = 1e\+308"
 ]=])
 
   liebeam_cli_test(derived_messages [=[

@@ -11,8 +11,12 @@
 /// and the energy monitor observing), the equilibrium, the modes, the sound.
 ///
 /// Every case must end as the CLI promises: accepted and run (exit 0), a
-/// ConfigError or std::invalid_argument (exit 2), a failed step or a
-/// non-finite result (exit 3). Anything else — another exception, a crash,
+/// ConfigError or std::invalid_argument (exit 2), a std::runtime_error from
+/// a set-up stage where the CLI reports one as bad input (exit 2: the
+/// string's set-up, the modal basis), a failed step, an equilibrium not
+/// found or a non-finite result (exit 3). Anything else — another exception
+/// (a std::runtime_error from a run or from any other stage included: the
+/// CLI calls it an internal error), a crash,
 /// a case that takes more than 20 s — is a failure, printed with the case's
 /// number; `liebeam_config_fuzz --case K` replays that case alone and writes
 /// its text to fuzz-case-K.toml.
@@ -272,6 +276,18 @@ const char* name(Command c) {
   return "?";
 }
 
+/// A set-up stage whose std::runtime_error the CLI reports as bad input
+/// (exit 2): the exception becomes BadInput; others go up unchanged.
+struct BadInput {};
+template <typename F>
+decltype(auto) bad_input_stage(F&& f) {
+  try {
+    return f();
+  } catch (const std::runtime_error&) {
+    throw BadInput{};
+  }
+}
+
 /// `liebeam static`, `modes` or `synth`'s work: 0, or 3 for no equilibrium
 /// or a non-finite sample.
 int run_other(Command command, const liebeam::SimulationConfig& cfg) {
@@ -283,9 +299,13 @@ int run_other(Command command, const liebeam::SimulationConfig& cfg) {
     liebeam::config_modes(cfg, 6);
     return 0;
   }
-  const liebeam::ModalBasis basis = liebeam::modal_basis(cfg);
-  liebeam::ModalSynthesizer synthesizer(basis, *cfg.excitation, *cfg.audio);
-  for (const auto& c : synthesizer.run().channels)
+  // As the CLI: the basis and the synthesizer's set-up (a force file, an
+  // unstable equilibrium) are bad input; the synthesis itself is not.
+  const liebeam::ModalBasis basis = bad_input_stage([&] { return liebeam::modal_basis(cfg); });
+  const auto synthesizer = bad_input_stage([&] {
+    return std::make_unique<liebeam::ModalSynthesizer>(basis, *cfg.excitation, *cfg.audio);
+  });
+  for (const auto& c : synthesizer->run().channels)
     for (double x : c)
       if (!std::isfinite(x)) return 3;
   return 0;
@@ -295,7 +315,9 @@ int run_other(Command command, const liebeam::SimulationConfig& cfg) {
 int run_simulate(liebeam::SimulationConfig cfg) {
   std::unique_ptr<liebeam::NonlinearString> string;
   if (cfg.audio) {
-    string = std::make_unique<liebeam::NonlinearString>(liebeam::make_nonlinear_string(cfg));
+    string = bad_input_stage([&] {  // the CLI: any std::exception here is bad input
+      return std::make_unique<liebeam::NonlinearString>(liebeam::make_nonlinear_string(cfg));
+    });
     cfg.model = string->model;
     cfg.initial = string->initial;
   }
@@ -316,8 +338,9 @@ int run_simulate(liebeam::SimulationConfig cfg) {
   return r.failed ? 3 : 0;
 }
 
-/// What the CLI would exit with, as it maps the exceptions; other
-/// exceptions (std::logic_error and the like) go up.
+/// What the CLI would exit with, as it maps the exceptions (its stages and
+/// its top level: ConfigError and std::invalid_argument anywhere are exit 2);
+/// other exceptions go up.
 int run_case(const std::string& text, const std::string& source, Command command,
              const std::vector<std::string>& overrides) {
   const liebeam::ConfigUse use = command == Command::kSimulate ? liebeam::ConfigUse::kSimulate
@@ -326,11 +349,14 @@ int run_case(const std::string& text, const std::string& source, Command command
   try {
     const liebeam::SimulationConfig cfg = liebeam::parse_config(text, source, overrides, use);
     return command == Command::kSimulate ? run_simulate(cfg) : run_other(command, cfg);
-  } catch (const liebeam::ModesFailure&) {
-    return command == Command::kModes ? 3 : 2;  // synth: as the CLI, an unstable equilibrium is exit 2
-  } catch (const std::invalid_argument&) {
+  } catch (const BadInput&) {
     return 2;
-  } catch (const std::runtime_error&) {  // ConfigError; a force file; an unstable equilibrium
+  } catch (const liebeam::ConfigError&) {
+    return 2;
+  } catch (const liebeam::ModesFailure&) {
+    if (command == Command::kModes) return 3;  // no equilibrium to linearise about
+    throw;
+  } catch (const std::invalid_argument&) {
     return 2;
   }
 }

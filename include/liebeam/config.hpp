@@ -149,13 +149,9 @@ ModalBasis modal_basis(const SimulationConfig& cfg);
 /// options and integrator.map; a [string]'s is eq. 19 exactly), as
 /// `liebeam modes` computes them. Throws std::invalid_argument for a model
 /// that cannot be linearised (loads, driven ends: names them), ModesFailure
-/// when there is no equilibrium or it is unstable.
+/// when there is no equilibrium, it is unstable, or compute_modes cannot
+/// compute the modes.
 ModesResult config_modes(const SimulationConfig& cfg, int count);
-/// No equilibrium to linearise about, or an unstable one (config_modes).
-class ModesFailure : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// Built-in example configs (TOML text), runnable as printed.
 std::vector<std::string> example_names();

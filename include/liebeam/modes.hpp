@@ -37,6 +37,7 @@
 /// within its eigenspace so that each mode lies in one plane.
 
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -93,8 +94,17 @@ struct ModesResult {
   double seconds = 0;       ///< linearisation + eigen-solve wall time
 };
 
+/// The modes cannot be computed: no equilibrium to linearise about or an
+/// unstable one (config_modes), a linearisation that is not finite (inputs
+/// whose magnitudes overflow), an eigen-solve that does not converge.
+class ModesFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// The `count` lowest modes (all when count ≤ 0) of `model` about poses g.
-/// Throws like linearise().
+/// Throws like linearise(), and ModesFailure when the linearised mass or
+/// stiffness is not finite or the eigen-solver fails.
 ModesResult compute_modes(const BeamModel& model, RetractionKind map, const std::vector<Se3>& g,
                           int count);
 
