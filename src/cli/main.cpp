@@ -801,8 +801,8 @@ int run_cli(int argc, char** argv) {
   app.footer(
       "Exit codes: 0 success, 2 bad input (config, option, time step), 3 solver failure\n"
       "(simulate: a step did not converge; static: no equilibrium found;\n"
-      "modes: no equilibrium or an unstable one; synth: a non-finite sample;\n"
-      "sweep: some case failed, the table is complete),\n"
+      "modes: no equilibrium, an unstable one or a linearisation that overflows;\n"
+      "synth: a non-finite sample; sweep: some case failed, the table is complete),\n"
       "1 I/O or internal error. Built-in configs: liebeam example --list");
 
   SimulateArgs sim_args;
