@@ -22,7 +22,7 @@
 /// P = Map::dtau_inv_transpose_jacobian. The defect ρ − D̃z of (3.8) enters
 /// the forces only through the two scalars (ρ − D̃z)·W(ρ − D̃z) and
 /// (ρ − D̃z)·∇̄Φ, so only its contractions cᵀ ∂(dτ⁻¹_{ρ_m} q)/∂ρ_m = qᵀ P(ρ_m, c)
-/// are needed. The noise thresholds ν and c₀ (header, removable
+/// are needed. The noise thresholds ν, ν_d and c₀ (header, removable
 /// singularities) are constants of the evaluation (not differentiated), as in
 /// the automatic-differentiation reference.
 
@@ -39,14 +39,16 @@ namespace liebeam::detail::em {
 inline constexpr double kEps = std::numeric_limits<double>::epsilon();
 /// Threshold factor of the removable singularity of (3.8) (header: κ).
 inline constexpr double kKappa = 64;
-/// Threshold factor of the removable singularity of (3.6) (header: κ_c).
-/// Small, because the c it drops is systematic (O(|ρ|³)), not noise: the
-/// energy error it leaves is up to 2κ_c times the rounding of ΔΦ per element
-/// and step, all of one sign (a 5 mm pluck, 0.3 s: 2.0e-8 of K + V at
-/// κ_c = 64, 3.6e-9 at 16, 1.1e-9 at 8, 3.8e-10 at 4). Not below 3: there
-/// the rounding of c itself enters the force (the struck piano string's
-/// native and Ceres solutions then part by 1e-7 of its length, not 5e-12).
+/// Threshold factor of the removable singularity of (3.6) (header: κ_c): the
+/// evaluated c replaces Simpson's c_S once |c| exceeds κ_c times its rounding
+/// (blended up to twice that). Not below 3: there the rounding of c itself
+/// enters the force (the struck piano string's native and Ceres solutions
+/// then part by 1e-7 of its length, not 5e-12).
 inline constexpr double kKappaEnergy = 4;
+/// Simpson's c of (3.6) applies where |ρ|_W > kSimpsonFloor·ℓ (blended in up
+/// to twice that). Below, c_S = O(|ρ|³) is under 1e-24 of ℓ|∇Φ| and only its
+/// rounding (ε|∇Φ||ρ|) is left, whose Jacobian would grow as 1/|ρ|.
+inline constexpr double kSimpsonFloor = 1e-8;
 
 using Vector12 = Eigen::Matrix<double, 12, 1>;
 using Matrix12 = Eigen::Matrix<double, 12, 12>;
@@ -104,13 +106,15 @@ struct ElementFrame {
   Matrix6 Ad_h, Ad_h_inv;
   /// K = G⁻¹ Ad_{h⁻¹}ᵀ W₆, G = W₆ + Ad_{h⁻¹}ᵀ W₆ Ad_{h⁻¹}: k = K d in (3.8) (Q)
   Matrix6 K;
-  Vector6 W6;             ///< diag(ℓ², ℓ², ℓ², 1, 1, 1)
+  Vector6 W6, W6_inv;     ///< diag(ℓ², ℓ², ℓ², 1, 1, 1) and its inverse
   Vector6 eta0, stiffness;
   Vector6 viscosity = Vector6::Zero();  ///< diag(τ)ℂ/(ℓΔt), (3.11); zero undamped
   bool viscous = false;
   double ell = 0;
   double hr_norm = 0;     ///< |h.r|
   double energy_old = 0;  ///< Φ_e(0)
+  /// ∇Φ_e(0) = Ad_hᵀ dτ⁻¹_{x₀}ᵀ λ(x₀), x₀ = τ⁻¹(h) = ℓη^j (Simpson's c of (3.6))
+  Vector6 w_old = Vector6::Zero();
 };
 
 /// dt > 0 switches on the Kelvin–Voigt term of (3.11) (if the model has one).
@@ -124,6 +128,7 @@ ElementFrame make_frame(const Discretisation& d, int e, const Se3& h, double dt 
   f.ell = d.element_length(e);
   f.hr_norm = h.r.norm();
   f.W6 << f.ell * f.ell, f.ell * f.ell, f.ell * f.ell, 1, 1, 1;
+  f.W6_inv = f.W6.cwiseInverse();
   // G = [[2ℓ²I − r^², r^], [−r^, 2I]] (h = (R, r)); by its Schur complement
   // S = αI − ½rrᵀ, α = 2ℓ² + ½|r|², S⁻¹ = (I + rrᵀ/(4ℓ²))/α (Sherman–Morrison),
   // K = [[ℓ²S⁻¹R, ½S⁻¹r^R], [½ℓ²r^S⁻¹R, (½I + ¼r^S⁻¹r^)R]].
@@ -141,7 +146,10 @@ ElementFrame make_frame(const Discretisation& d, int e, const Se3& h, double dt 
   }
   f.eta0 = d.reference_strain(e);
   f.stiffness = d.stiffness();
-  f.energy_old = d.element_energy(e, Vector6(Map::tau_inv(h) / f.ell));
+  const Vector6 x_old = Map::tau_inv(h);
+  f.energy_old = d.element_energy(e, Vector6(x_old / f.ell));
+  const Vector6 lambda_old = f.stiffness.cwiseProduct(Vector6(x_old / f.ell - f.eta0));
+  f.w_old = coadjoint<double>(h, Map::dtau_inv_transpose_times(x_old, lambda_old));
   const Vector6& kv = d.model().damping.kelvin_voigt;
   f.viscous = dt > 0 && d.model().damping.has_kelvin_voigt();
   if (f.viscous) f.viscosity = kv.cwiseProduct(f.stiffness) / (f.ell * dt);
@@ -156,11 +164,14 @@ struct ElementTerms {
   T energy_new;
   T dissipation = T(0);  ///< λ̄_v·ρ, (3.11)
   /// (3.14): rounding of force_a, force_b from the rank-one term of (3.8),
-  /// |δ(ρ − D̃z)·∇̄Φ| |WQz|/(Qz·WQz) per component, δ(ρ − D̃z) ~ ν.
+  /// |δ(ρ − D̃z)·∇̄Φ| |WQz|/(Qz·WQz) per component, δ(ρ − D̃z) ~ ν_d.
   Vector6 rounding_a = Vector6::Zero(), rounding_b = Vector6::Zero();
   /// Where the removable-singularity blends stand: |c|/c₀ of (3.6) and
-  /// |ρ − D̃z|_W/(κν) of (3.8) (σ = 0 below 1, 1 above 2).
+  /// |ρ − D̃z|_W/(κν_d) of (3.8) (σ = 0 below 1, 1 above 2).
   double c_ratio = 0, defect_ratio = 0;
+  /// (3.6)'s c as evaluated and Simpson's c_S (0 below kSimpsonFloor), and
+  /// where the latter's gate γ stands: |ρ|_W/(kSimpsonFloor ℓ).
+  double c = 0, c_simpson = 0, simpson_ratio = 0;
   Eigen::Matrix<double, 6, 12> B;  ///< only when requested (double)
 };
 
@@ -258,49 +269,106 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       jac->J_grad = G * jac->J_rho;
     }
   }
-  // Absolute rounding ν of ρ (and of ℓη) in the W-norm: pose products round
-  // at ε times their translations and ℓ.
+  // Absolute rounding ν of ℓη (the strains) in the W-norm: pose products
+  // round at ε times their translations and ℓ.
   auto w_norm = [&](const Vector6T<T>& x) {
     return std::sqrt(value(T(x.dot(Vector6T<T>(W6.cwiseProduct(x))))));
   };
   auto dual_norm = [&](const Vector6T<T>& y) {
-    return std::sqrt(value(T(y.dot(Vector6T<T>(f.W6.cwiseInverse().cast<T>().cwiseProduct(y))))));
+    return std::sqrt(value(T(y.dot(Vector6T<T>(f.W6_inv.cast<T>().cwiseProduct(y))))));
   };
-  const double nu = kEps * (f.ell + f.hr_norm + w_norm(za) + w_norm(zb));
-  // (3.6) with its removable singularity at ρ → 0: c is dropped when it is
-  // below the rounding of ΔΦ (ε|Φ| and |∇Φ| ν).
+  const double z_norm = w_norm(za) + w_norm(zb);
+  const double nu = kEps * (f.ell + f.hr_norm + z_norm);
+  // The rounding of ρ and of D̃z (3.8): by conjugation both are formed from
+  // ζ_b and ẑ_a = Ad_{h⁻¹}ζ_a, which rounds at ε(1 + |h.r|/ℓ)|ζ_a|_W; the
+  // products of near-identity poses add ε|ζ|. Not ε ℓ: on a string |ζ|_W is
+  // 1e-3 ℓ, and a threshold at ν would drop (3.8)'s rank-one term where it
+  // is resolved, leaving its energy (a struck piano string: 6e-12 of K + V).
+  const double nu_d = kEps * (1 + f.hr_norm / f.ell) * z_norm;
+  // (3.6) with its removable singularity at ρ → 0. c = Φ_e(ρ) − Φ_e(0) −
+  // ∇Φ_e(ρ/2)·ρ rounds at ε|Φ| + |∇Φ|ν (the strains of h τ(ρ) and h round at
+  // ε|h.r|), far above its value O(|ρ|³) on a string; there it is taken by
+  // Simpson's rule on g(s) = dΦ_e(sρ)/ds = ∇Φ_e(sρ)·ρ,
+  //   c_S = (g(0) + g(1) − 2g(½))/6 = ρ·(∇Φ_e(0) + ∇Φ_e(ρ) − 2∇Φ_e(ρ/2))/6,
+  // whose terms round at ε|∇Φ||ρ|: the correction c_S Wρ/(ρ·Wρ) then rounds
+  // like ∇Φ itself, with no singularity, and c − c_S = O(|ρ|⁵). Blend
+  // (smoothstep σ of |c|/c₀; c₀ the rounding of c):
+  //   c̄ = σ c + (1 − σ) γ c_S,   γ = σ(|ρ|_W/(kSimpsonFloor ℓ)),
+  // C¹ in ζ (a hard switch made the force jump and Newton stall on the jump:
+  // 4.6e-12, a beam thrown against a clamp). What σ < 1 leaves of the energy
+  // balance is (1 − σ)(c − γc_S), O(|ρ|⁵). Dropping the correction instead
+  // would leave c, of one sign (a lossless struck piano string then drifts
+  // by 1.3e-10 of K + V per second).
   const T grad_rho = grad.dot(rho);
   const T c = energy_new - T(f.energy_old) - grad_rho;
   const double c_noise =
       kKappaEnergy * (kEps * (abs_value(energy_new) + std::abs(f.energy_old)) +
                       dual_norm(grad) * nu);
   out->c_ratio = abs_value(c) / c_noise;
-  // Blended in over c_noise < |c| < 2 c_noise (smoothstep σ), not switched:
-  // a hard switch makes the force jump by c_noise/|ρ|_W where an element's c
-  // crosses the threshold, and Newton stalled on that jump (4.6e-12, a beam
-  // thrown against a clamp).
+  out->c = value(c);
+  const Vector6T<T> Wrho = W6.cwiseProduct(rho);
+  const T den_r = rho.dot(Wrho);
+  const double rho_w = std::sqrt(value(den_r));
+  const double gate_x = rho_w / (kSimpsonFloor * f.ell);
+  out->simpson_ratio = gate_x;
+  const T s = abs_value(c) > c_noise ? smooth_switch(T(abs(c) / T(c_noise))) : T(0);
+  const bool exact_part = value(s) > 0;
+  const bool simpson_part = gate_x > 1;  // (its weight 1 − σ may be 0: then a diagnostic)
   // (3.14): inside the blend, σ(|c|/c₀) follows the rounding of c (c₀/κ_c):
-  // the correction then rounds by σ'/κ_c · |c|/(ρ·Wρ) |Wρ| (mapped to the
-  // nodes below).
+  // the correction then rounds by σ'/κ_c · |c − γc_S|/(ρ·Wρ) |Wρ| (mapped to
+  // the nodes below).
   Vector6 c_blend_rounding = Vector6::Zero();
-  if (abs_value(c) > c_noise) {
-    const Vector6T<T> Wrho = W6.cwiseProduct(rho);
-    const T den_r = rho.dot(Wrho);
-    const T s = smooth_switch(T(abs(c) / T(c_noise)));
-    const T coef = s * c / den_r;
+  if (exact_part || simpson_part) {
+    T num = exact_part ? T(s * c) : T(0);
+    T c_s(0), gamma(0);
+    Vector6T<T> w_new = Vector6T<T>::Zero();
+    if (simpson_part) {
+      // g(1) = ∇Φ_e(ρ)·ρ with ∇Φ_e(ρ) = dτ_ρᵀ w_new, w_new = Ad_hᵀ dτ⁻¹_{x_new}ᵀ λ_new:
+      // g(1) = w_new·dτ_ρρ; g(0) = ∇Φ_e(0)·ρ, g(½) = grad_rho.
+      w_new = coadjoint<T>(h, Map::dtau_inv_transpose_times(x_new, stress_new));
+      c_s = (T(f.w_old.cast<T>().dot(rho)) + T(w_new.dot(Map::dtau_along(rho))) - T(2) * grad_rho) /
+            T(6);
+      if constexpr (kHand)
+        gamma = smooth_switch(gate_x);
+      else
+        gamma = smooth_switch(T(sqrt(den_r) / T(kSimpsonFloor * f.ell)));
+      num += (T(1) - s) * gamma * c_s;
+      out->c_simpson = value(c_s);
+    }
+    const T coef = num / den_r;
     const double ds = smooth_switch_derivative(abs_value(c) / c_noise);
     if (ds > 0)
       for (int i = 0; i < 6; ++i)
-        c_blend_rounding[i] = ds / kKappaEnergy * abs_value(c) / value(den_r) * abs_value(Wrho[i]);
+        c_blend_rounding[i] = ds / kKappaEnergy * abs_value(T(c - gamma * c_s)) / value(den_r) *
+                              abs_value(Wrho[i]);
     if constexpr (kHand) {
       if (J) {
         const Matrix6x12& J_rho = jac->J_rho;
         Matrix6x12& J_grad = jac->J_grad;
         const Row12 J_c = jac->J_energy - (rho.transpose() * J_grad + grad.transpose() * J_rho);
-        const double ds = smooth_switch_derivative(std::abs(c) / c_noise) *
-                          (c > 0 ? 1.0 : -1.0) / c_noise;
+        const double ds_dc = ds * (c > 0 ? 1.0 : -1.0) / c_noise;  // ∂σ/∂c
+        // ∂c̄ = (σ + σ_c (c − γ c_S)) ∂c + (1 − σ)(γ ∂c_S + c_S ∂γ)
+        Row12 J_num = (s + ds_dc * (c - gamma * c_s)) * J_c;
+        if (simpson_part && s < 1) {
+          const Matrix6 dinv_new = Map::dtau_inv(x_new);
+          const Matrix6 Y_new = Map::dtau_inv_transpose_jacobian(x_new, stress_new) +
+                                dinv_new.transpose() * (f.stiffness / f.ell).asDiagonal();
+          // ∂x_new/∂z = dτ⁻¹_{x_new} 𝒟h_new; ∇Φ_e(ρ) = dτ_ρᵀ w_new
+          const Matrix6x12 J_wnew = f.Ad_h.transpose() * (Y_new * (dinv_new * jac->D_hnew));
+          const Matrix6 dt_rho = Map::dtau(rho);
+          const Vector6 grad_new = dt_rho.transpose() * w_new;
+          const Vector6 second = f.w_old + grad_new - 2 * grad;  // grad: ∇Φ_e(ρ/2) still
+          const Matrix6x12 J_grad_new =
+              dt_rho.transpose() *
+              (J_wnew - Map::dtau_inv_transpose_jacobian(rho, grad_new) * J_rho);
+          const Row12 J_cs =
+              (second.transpose() * J_rho + rho.transpose() * (J_grad_new - 2 * J_grad)) / 6;
+          const Row12 J_gamma = smooth_switch_derivative(gate_x) / (kSimpsonFloor * f.ell) /
+                                rho_w * (Wrho.transpose() * J_rho);
+          J_num += (1 - s) * (gamma * J_cs + c_s * J_gamma);
+        }
         const Row12 J_den = 2 * Wrho.transpose() * J_rho;
-        const Row12 J_coef = ((c * ds + s) * J_c - coef * J_den) / den_r;
+        const Row12 J_coef = (J_num - coef * J_den) / den_r;
         J_grad += Wrho * J_coef + coef * f.W6.asDiagonal() * J_rho;
       }
     }
@@ -330,7 +398,9 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   const Vector6T<T> q2 = adjoint_action<T>(Yh, d);
   const Vector6T<T> Dz = Map::dtau_inv_times(rho_m, q2);
   const Vector6T<T> defect = rho - Dz;  // ρ − D̃z = O(|z|·|Qz|)
-  out->defect_ratio = w_norm(defect) / (kKappa * nu);
+  const Vector6T<T> Wdefect = W6.cwiseProduct(defect);
+  const double defect_norm = std::sqrt(value(T(defect.dot(Wdefect))));
+  out->defect_ratio = defect_norm / (kKappa * nu_d);
   // D̃ᵀ∇̄Φ: node b Ad_hᵀ Ad_Yᵀ dτ⁻¹_{ρ_m}ᵀ∇̄Φ = Ad_{Yh}ᵀ v₁, node a
   // −Ad_Yᵀ v₁ = −Ad_{h⁻¹}ᵀ (node b's): the two cancel in the momentum map to
   // the rounding of one coadjoint action.
@@ -385,26 +455,29 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       }
   }
   // (3.8) with its removable singularity at ρ − D̃z → 0 (|Qz| → 0).
-  // Dropped when below the rounding ν of ρ itself, blended in up to 2κν (as
-  // c above: no jump of the force).
-  if (w_norm(defect) > kKappa * nu) {
+  // Dropped when below the rounding ν_d of ρ and D̃z, blended in up to 2κν_d
+  // (as c above: no jump of the force).
+  if (defect_norm > kKappa * nu_d) {
     // Qz = Q(0, d) = (−k, d − Ad_{h⁻¹}k),  k = G⁻¹ Ad_{h⁻¹}ᵀ W₆ d.
     const Vector6T<T> k = f.K.cast<T>() * d;
     const Vector6T<T> ua = -k, ub = d - adjoint_action<T>(h_inv, k);
     const Vector6T<T> Wua = W6.cwiseProduct(ua), Wub = W6.cwiseProduct(ub);
     const T den = Wua.dot(ua) + Wub.dot(ub);
-    const Vector6T<T> Wdefect = W6.cwiseProduct(defect);
-    const T sd = sqrt(T(defect.dot(Wdefect)));
-    const T blend = smooth_switch(T(sd / T(kKappa * nu)));
+    T sd;
+    if constexpr (kHand)
+      sd = defect_norm;
+    else
+      sd = sqrt(T(defect.dot(Wdefect)));
+    const T blend = smooth_switch(T(sd / T(kKappa * nu_d)));
     const T num = defect.dot(grad);
     const T coef = blend * num / den;
     // (3.14): ρ and D̃z are O(|z|), their difference O(|z||Qz|), so the
-    // defect carries their absolute rounding ν, amplified by |∇̄Φ|/|Qz|²_W
+    // defect carries their absolute rounding ν_d, amplified by |∇̄Φ|/|Qz|²_W
     // (a prestress: |∇̄Φ| ≈ T however small the motion).
     // Inside the blend (1 < x < 2), σ(x) follows the defect's rounding too
-    // (δx = ν/(κν) = 1/κ): another σ'(x)/κ · |(ρ − D̃z)·∇̄Φ|/(Qz·WQz).
-    const double x_blend = value(sd) / (kKappa * nu);
-    const double coef_rounding = (value(blend) * nu * dual_norm(grad) +
+    // (δx = ν_d/(κν_d) = 1/κ): another σ'(x)/κ · |(ρ − D̃z)·∇̄Φ|/(Qz·WQz).
+    const double x_blend = value(sd) / (kKappa * nu_d);
+    const double coef_rounding = (value(blend) * nu_d * dual_norm(grad) +
                                   smooth_switch_derivative(x_blend) / kKappa * abs_value(num)) /
                                  value(den);
     for (int i = 0; i < 6; ++i) {
@@ -433,7 +506,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
         const Matrix6x12 J_ub = J_d - f.Ad_h_inv * J_k;
         const Row12 J_den = 2 * (Wua.transpose() * J_ua + Wub.transpose() * J_ub);
         const Row12 J_sd = defect_row(Wdefect) / sd;
-        const double db = smooth_switch_derivative(sd / (kKappa * nu)) / (kKappa * nu);
+        const double db = smooth_switch_derivative(sd / (kKappa * nu_d)) / (kKappa * nu_d);
         const Row12 J_num = defect_row(grad) + defect.transpose() * J_grad;
         const Row12 J_coef = (num * db * J_sd + blend * J_num - coef * J_den) / den;
         jac->force_a += Wua * J_coef + coef * f.W6.asDiagonal() * J_ua;

@@ -46,6 +46,8 @@ EnergyMomentumElement energy_momentum_element(const Discretisation& disc, int e,
   out.B = t.B;
   out.energy_new = t.energy_new;
   out.energy_old = f.energy_old;
+  out.c = t.c;
+  out.c_simpson = t.c_simpson;
   return out;
 }
 

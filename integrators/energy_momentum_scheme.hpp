@@ -51,21 +51,26 @@
 ///       D(z/2)Q on the same run); this one costs a third of the time.
 ///
 /// Removable singularities. ν = ε(ℓ + |h.r| + |ζ_a|_W + |ζ_b|_W) bounds the
-/// absolute rounding of ρ in the W-norm (pose products round at ε times their
-/// translations; by conjugation ρ itself rounds well below it, so ν and the
-/// thresholds built on it are conservative); κ_c = 4, κ = 64:
-///   - (3.6): with c₀ = κ_c(ε(|Φ_e(ρ)| + |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν) the
-///     correction is multiplied by σ(|c|/c₀), σ = 0 below 1, 1 above 2,
-///     3u² − 2u³ (u = |c|/c₀ − 1) between. The energy error this leaves is
-///     (1 − σ)|c| ≤ 2c₀, at the rounding of ΔΦ itself, so ∇̄Φ·ρ = ΔΦ still
-///     holds to round-off. Physically c = O(|ρ|³): what is dropped has one
-///     sign, so its error adds up over the steps, and κ_c is kept small
-///     (a 5 mm pluck over 0.3 s: 2.0e-8 of K + V at κ_c = 64, 3.8e-10 at 4;
-///     below 3 the rounding of c itself enters the force).
-///   - (3.8): likewise the rank-one term is multiplied by σ(|ρ − D̃z|_W/(κν))
+/// absolute rounding of the strains' ℓη (pose products round at ε times their
+/// translations), ν_d = ε(1 + |h.r|/ℓ)(|ζ_a|_W + |ζ_b|_W) that of ρ and D̃z
+/// (formed by conjugation from ζ_b and Ad_{h⁻¹}ζ_a); κ_c = 4, κ = 64; σ(x) = 0
+/// below 1, 1 above 2, 3u² − 2u³ (u = x − 1) between:
+///   - (3.6): c = O(|ρ|³) is resolved only above c₀ = κ_c(ε(|Φ_e(ρ)| +
+///     |Φ_e(0)|) + |∇Φ_e|_{W⁻¹} ν), which on a string is far above c itself.
+///     Below, Simpson's rule on dΦ_e(sρ)/ds = ∇Φ_e(sρ)·ρ gives it from
+///     gradients, whose rounding is ε|∇Φ||ρ|:
+///       c_S = ρ·(∇Φ_e(0) + ∇Φ_e(ρ) − 2∇Φ_e(ρ/2))/6,   c − c_S = O(|ρ|⁵),
+///     and (3.6) takes c̄ = σ(|c|/c₀) c + (1 − σ) γ c_S, γ = σ(|ρ|_W/(10⁻⁸ℓ))
+///     (below 10⁻⁸ℓ, c_S < 10⁻²⁴ℓ|∇Φ| and only its rounding is left). The
+///     energy error left is (1 − σ)(c − γc_S), of fifth order. Dropping the
+///     correction below c₀ would leave c itself, of one sign, which adds up
+///     over the steps (a lossless struck piano string drifts by −1.3e-10 of
+///     K + V per second so; with c_S its error is 1.5e-13 after 1 s).
+///   - (3.8): the rank-one term is multiplied by σ(|ρ − D̃z|_W/(κν_d))
 ///     (this covers |Qz| → 0, since ρ − D̃z vanishes on S; below, B = D̃).
 ///     The error in Bz = ρ is then at the rounding of ρ. B S = 0 holds for
-///     any σ.
+///     any σ. ν in place of ν_d, 10³ larger on a string, would drop the term
+///     where it is resolved (6e-12 of K + V over 1 s of piano-c4).
 ///   σ is C¹, so the equations stay continuous in ζ: with a hard switch the
 ///   force jumped by c₀/|ρ|_W where an element's c crossed c₀ during a run,
 ///   and Newton stalled on the jump (4.6e-12 > tolerance, a beam thrown
@@ -201,6 +206,10 @@ struct EnergyMomentumElement {
   Vector6 gradient = Vector6::Zero();     ///< ∇̄Φ_e, (3.6)
   Eigen::Matrix<double, 6, 12> B = Eigen::Matrix<double, 6, 12>::Zero();  ///< (3.8)
   double energy_new = 0, energy_old = 0;  ///< Φ_e(ρ), Φ_e(0)
+  /// c = Φ_e(ρ) − Φ_e(0) − ∇Φ_e(ρ/2)·ρ of (3.6) as evaluated, and Simpson's
+  /// c_S = ρ·(∇Φ_e(0) + ∇Φ_e(ρ) − 2∇Φ_e(ρ/2))/6 (0 when the blend does not
+  /// use it: |c| resolved, or |ρ|_W below 1e-8 ℓ).
+  double c = 0, c_simpson = 0;
 };
 
 /// Evaluates (3.5)–(3.8) for element e of `disc` with h = (g_a^j)⁻¹ g_b^j

@@ -216,6 +216,18 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
             },
             1e-12, 1.0);
         record(compare<Map>(f, s * za0, s * zb0), "c blend", false);
+        // Inside the gate of Simpson's c: |ρ|_W/(10⁻⁸ℓ) ∈ (1.2, 1.8). There
+        // c_S's rounding ε|∇Φ||ρ|, divided by |ρ|², reaches the Jacobian at
+        // ~1e-8 of it (both results): a near-singular regime.
+        const double sg = find_blend(
+            [&](double sc) {
+              ElementTerms<double> t;
+              detail::em::element_kernel<Map, double>(f, Vector6(sc * za0), Vector6(sc * zb0), &t,
+                                                      false);
+              return t.simpson_ratio;
+            },
+            1e-12, 1.0);
+        record(compare<Map>(f, sg * za0, sg * zb0), "Simpson gate", false);
         // Inside the (3.8) blend: a rigid increment plus s times a strain.
         const Vector6 p = rng.twist(1.0);
         const double sd = find_blend(

@@ -115,6 +115,36 @@ TEST_P(EnergyMomentum, DiscreteDerivativeIdentities) {
   }
 }
 
+// (3.6)'s defect c = Φ(ρ) − Φ(0) − ∇Φ(ρ/2)·ρ = O(|ρ|³) and Simpson's
+// c_S = ρ·(∇Φ(0) + ∇Φ(ρ) − 2∇Φ(ρ/2))/6, which the scheme uses where c is
+// below its rounding, differ by O(|ρ|⁵): at increments where c is resolved,
+// |c_S − c|/|c| falls by 4 when z halves (measured 1.98–2.05; the dτ_ρ of
+// ∇Φ(ρ) = dτ_ρᵀ… matters: without it Cayley's c_S is off at first order).
+TEST_P(EnergyMomentum, SimpsonDefectIsTheDiscreteGradientsDefectToFifthOrder) {
+  test::Rng rng;
+  auto beam = random_curved_beam(23, 2);
+  const Discretisation disc(beam.model, GetParam());
+  const Se3 h0 = beam.model.reference.poses[0].inverse() * beam.model.reference.poses[1];
+  for (int trial = 0; trial < 5; ++trial) {
+    const Se3 h = h0 * ExpMap::tau<double>(rng.twist(0.05, 0.05));
+    const Vector6 za = rng.twist(0.3, 0.5), zb = rng.twist(0.3, 0.5);
+    std::vector<double> rel;
+    for (const double t : {0.1, 0.05, 0.025}) {
+      const EnergyMomentumElement el = with_retraction(GetParam(), [&](auto m) {
+        return energy_momentum_element<decltype(m)>(disc, 0, h, Vector6(t * za), Vector6(t * zb));
+      });
+      ASSERT_NE(el.c, 0.0);
+      rel.push_back(std::abs(el.c_simpson - el.c) / std::abs(el.c));
+    }
+    for (std::size_t k = 0; k + 1 < rel.size(); ++k) {
+      const double order = std::log2(rel[k] / rel[k + 1]);
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", halving " + std::to_string(k));
+      EXPECT_LT(rel[k], 1e-4);  // measured 9e-8 … 1.2e-5 at z/10
+      EXPECT_NEAR(order, 2.0, 0.3) << rel[k] << " -> " << rel[k + 1];
+    }
+  }
+}
+
 // Supports: a pinned node keeps its position, a clamped one its pose; the
 // reactions do no work, so the energy stays exact.
 TEST_P(EnergyMomentum, SupportsHoldTheirNodesAndEnergyStaysExact) {

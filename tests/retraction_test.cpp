@@ -367,6 +367,25 @@ TYPED_TEST(RetractionTest, DtauInvTransposeTimesMatchesTheMatrix) {
   }
 }
 
+// dτ_x x, the velocity of the ray s ↦ τ(sx) (the Simpson's rule of the
+// energy–momentum scheme's (3.6)): the matrix applied to x, and a central
+// difference of τ((1 ± δ)x)τ(x)⁻¹.
+TYPED_TEST(RetractionTest, DtauAlongIsTheRaysVelocity) {
+  using Map = TypeParam;
+  for (const Sample& s : samples<Map>()) {
+    const Vector6 expected = Map::dtau(s.xi) * s.xi;
+    EXPECT_MATRIX_NEAR(Map::dtau_along(s.xi), expected, kRoundTripTol * this->scale(s.xi))
+        << describe(s);
+    const double d = 1e-6;
+    const Se3 g = Map::tau(s.xi);
+    const Vector6 up = Map::tau_inv(Se3(Map::tau(Vector6((1 + d) * s.xi)) * g.inverse()));
+    const Vector6 down = Map::tau_inv(Se3(Map::tau(Vector6((1 - d) * s.xi)) * g.inverse()));
+    // τ⁻¹ of a near-identity pose is its twist to second order.
+    EXPECT_MATRIX_NEAR(Map::dtau_along(s.xi), (up - down) / (2 * d), 1e-7 * (1 + s.xi.norm()))
+        << describe(s);
+  }
+}
+
 // ------------------------------------------------------------------ ceres::Jet
 
 TYPED_TEST(RetractionTest, JetDerivativeOfRightPerturbationIsDtauInvOfMinus) {

@@ -88,6 +88,15 @@ struct CayleyMap {
                     Vector3T<T>(b - w.cross(b) / T(2)));
   }
 
+  /// dcay_x x, the right-trivialised velocity of s ↦ τ(sx) at s = 1:
+  /// (k ω,  v + ¼k ω×(ω×v)),  k = 4/(4 + |ω|²)  (not x, as for exp).
+  template <typename T>
+  static Vector6T<T> dtau_along(const Vector6T<T>& x) {
+    const Vector3T<T> w = angular(x), v = linear(x);
+    const T k = T(4) / (T(4) + w.squaredNorm());
+    return twist<T>(Vector3T<T>(k * w), Vector3T<T>(v + (k / T(4)) * w.cross(w.cross(v))));
+  }
+
   /// dcay_ξ, the block inverse of dcay⁻¹_ξ:
   /// A⁻¹ = 4/(4+|ω|²)(I + ω^/2), C⁻¹ = (I − ω^/2)⁻¹, lower-left −C⁻¹ B A⁻¹.
   template <typename T>
@@ -190,6 +199,12 @@ struct ExpMap {
   static Vector6T<T> tau_inv(const Se3T<T>& g) {
     const Vector3T<T> w = so3_log<T>(g.R);
     return twist<T>(w, Vector3T<T>(J_inv(w) * g.r));
+  }
+
+  /// dexp_x x = x: s ↦ exp(sx) is a one-parameter subgroup.
+  template <typename T>
+  static Vector6T<T> dtau_along(const Vector6T<T>& x) {
+    return x;
   }
 
   template <typename T>
