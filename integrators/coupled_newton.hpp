@@ -155,9 +155,10 @@ struct CoupledSolveOptions {
   /// whose residual the momentum balance integrates. 8ε (energy–momentum):
   /// its momentum map is (3.2) of the computed ζ, exact whatever the residual,
   /// and its energy balance moves by r·ζ per step, at ε of the terms'
-  /// magnitudes (piano C4, 1 s: 7.7e-12 of K + V either way, with 3.6
-  /// iterations and 0.07 Jacobians a step against 4.2 and 0.22 going on to
-  /// the floor near 5e-17).
+  /// magnitudes (piano C4, 1 s: 1.1e-13 of K + V with 3.7 iterations and
+  /// 0.07 Jacobians a step). Not larger: a kept Jacobian's residual repeats
+  /// its direction from step to step, so r·ζ adds up (32ε: 4e-13 with 8 %
+  /// fewer iterations; 1e-13: 2e-12).
   double resolution = 0;
   /// Newton only: keep the factorised Jacobian across iterations and steps
   /// while every iteration leaves at most max_contraction of the weighted

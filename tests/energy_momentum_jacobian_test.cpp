@@ -178,6 +178,12 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
       ++seen_c[bucket(c.terms.c_ratio)];
       ++seen_d[bucket(c.terms.defect_ratio)];
     };
+    // The kernel's value-only terms at (za, zb) (where the blends stand).
+    auto terms_at = [](const ElementFrame& f, const Vector6& za, const Vector6& zb) {
+      ElementTerms<double> t;
+      detail::em::element_kernel<Map, double>(f, za, zb, &t, false);
+      return t;
+    };
     // Curved free beam (spaghetti constants), and the same with Kelvin–Voigt.
     auto beam = testing::random_curved_beam(31, 2);
     BeamModel damped = beam.model;
@@ -208,35 +214,18 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
         // Inside the (3.6) blend: z = s z0 with |c|/c₀ ∈ (1.2, 1.8).
         const Vector6 za0 = rng.twist(1.0), zb0 = rng.twist(1.0);
         const double s = find_blend(
-            [&](double sc) {
-              ElementTerms<double> t;
-              detail::em::element_kernel<Map, double>(f, Vector6(sc * za0), Vector6(sc * zb0), &t,
-                                                      false);
-              return t.c_ratio;
-            },
-            1e-12, 1.0);
+            [&](double sc) { return terms_at(f, sc * za0, sc * zb0).c_ratio; }, 1e-12, 1.0);
         record(compare<Map>(f, s * za0, s * zb0), "c blend", false);
         // Inside the gate of Simpson's c: |ρ|_W/(10⁻⁸ℓ) ∈ (1.2, 1.8). There
         // c_S's rounding ε|∇Φ||ρ|, divided by |ρ|², reaches the Jacobian at
         // ~1e-8 of it (both results): a near-singular regime.
         const double sg = find_blend(
-            [&](double sc) {
-              ElementTerms<double> t;
-              detail::em::element_kernel<Map, double>(f, Vector6(sc * za0), Vector6(sc * zb0), &t,
-                                                      false);
-              return t.simpson_ratio;
-            },
-            1e-12, 1.0);
+            [&](double sc) { return terms_at(f, sc * za0, sc * zb0).simpson_ratio; }, 1e-12, 1.0);
         record(compare<Map>(f, sg * za0, sg * zb0), "Simpson gate", false);
         // Inside the (3.8) blend: a rigid increment plus s times a strain.
         const Vector6 p = rng.twist(1.0);
         const double sd = find_blend(
-            [&](double sc) {
-              ElementTerms<double> t;
-              detail::em::element_kernel<Map, double>(f, c, Vector6(rigid_b + sc * p), &t, false);
-              return t.defect_ratio;
-            },
-            1e-18, 1.0);
+            [&](double sc) { return terms_at(f, c, rigid_b + sc * p).defect_ratio; }, 1e-18, 1.0);
         record(compare<Map>(f, c, rigid_b + sd * p), "defect blend", false);
       }
       // Prestressed string: millimetre motion at audio rate, and the blends there.
@@ -248,23 +237,12 @@ TEST_P(EnergyMomentumJacobian, ElementForcesMatchAutomaticDifferentiation) {
       record(compare<Map>(fs, za, zb), "prestressed", true);
       if (trial % 2 == 1 || !std::is_same_v<Map, CayleyMap>) {
         const double s = find_blend(
-            [&](double sc) {
-              ElementTerms<double> t;
-              detail::em::element_kernel<Map, double>(fs, Vector6(sc * za), Vector6(sc * zb), &t,
-                                                      false);
-              return t.c_ratio;
-            },
-            1e-12, 1e3);
+            [&](double sc) { return terms_at(fs, sc * za, sc * zb).c_ratio; }, 1e-12, 1e3);
         record(compare<Map>(fs, s * za, s * zb), "prestressed c blend", false);
       }
       const Vector6 rigid_b = fs.h_inv.Ad() * za;
       const double sd = find_blend(
-          [&](double sc) {
-            ElementTerms<double> t;
-            detail::em::element_kernel<Map, double>(fs, za, Vector6(rigid_b + sc * zb), &t, false);
-            return t.defect_ratio;
-          },
-          1e-18, 1.0);
+          [&](double sc) { return terms_at(fs, za, rigid_b + sc * zb).defect_ratio; }, 1e-18, 1.0);
       record(compare<Map>(fs, za, rigid_b + sd * zb), "prestressed defect blend", false);
     }
     std::cout << "[ element  ] " << Map::kName << ": hand vs Jet, well-conditioned states "

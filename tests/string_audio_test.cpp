@@ -224,10 +224,11 @@ TEST(Pluck, ReleaseStartsAtAmplitudeAtRest) {
 }
 
 // A large release (the pitch-glide example: 5 mm at 0.3 L, 40 elements,
-// losses; 0.05 s = 2205 steps): K + V + D − W stays at round-off. The (3.6)
-// correction c = O(|ρ|³) that the removable-singularity blend drops has one
-// sign, so a blend threshold far above c's rounding leaves a drift that
-// grows with the run (3.4e-9 of K + V here at κ_c = 64; 6e-11 at 4).
+// losses; 0.05 s = 2205 steps): K + V + D − W stays at round-off (measured
+// 1.1e-12 of max(K + V)). The (3.6) correction c = O(|ρ|³) has one sign:
+// dropped below its rounding threshold instead of taken by Simpson's rule,
+// it leaves a drift that grows with the run (6e-11 here; 3.4e-9 with the
+// threshold 16× higher).
 TEST(Pluck, LargeReleaseKeepsItsEnergyBalance) {
   const SimulationConfig cfg =
       parse_config(example_config("pitch-glide"), "<pitch-glide>", {"audio.duration=0.05"});
@@ -242,7 +243,7 @@ TEST(Pluck, LargeReleaseKeepsItsEnergyBalance) {
   std::printf("5 mm release, %ld steps: energy balance error %.3g of max(K + V)\n", res.steps,
               energy.max_rel_error());
   EXPECT_GT(res.steps, 2000);
-  EXPECT_LT(energy.max_rel_error(), 5e-10);
+  EXPECT_LT(energy.max_rel_error(), 1e-11);
 }
 
 // Pulse: the string receives ∫F dt = pulse_force · pulse_duration / 2 of the

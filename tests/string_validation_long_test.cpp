@@ -109,7 +109,7 @@ TEST(StringValidationLong, PhantomPartialsAtN100) {
 }
 
 // 4. N = 50, 0.1 s: energy–momentum lossless and damped (the balance
-// K + V + D; at 2 mm the bound of the fast test's 4a, 1e-11 of K + V, for
+// K + V + D; at 2 mm the bound of the fast test's 4a, 1e-12 of K + V, for
 // both), implicit at 0.9 × 2√(ρJ₂/T) (bounded: equal peaks in both halves).
 TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
   const testing::TestString& s = c4(50);
@@ -120,7 +120,7 @@ TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
     std::printf("[ energy   ] N=50 energy-momentum, A 2 mm, %ld steps: max |dE|/(K+V) %.3e, "
                 "/K(0) %.3e; halves %.3e / %.3e of K(0)\n", e.steps, e.vs_total, e.vs_vibration,
                 e.first_half, e.second_half);
-    EXPECT_LT(e.vs_total, 1e-11);
+    EXPECT_LT(e.vs_total, 1e-12);  // measured 5.5e-14
     EXPECT_LT(e.second_half, 2 * e.first_half);  // no drift
   }
   {
@@ -133,7 +133,7 @@ TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
                 "%.3e, /K(0) %.3e; halves %.3e / %.3e of K(0)\n", e.steps, e.dissipated_share,
                 e.vs_total, e.vs_vibration, e.first_half, e.second_half);
     EXPECT_GT(e.dissipated_share, 0.8);
-    EXPECT_LT(e.vs_total, 1e-11);  // measured 2.6e-12
+    EXPECT_LT(e.vs_total, 1e-12);  // measured 8.4e-14
   }
   {
     const double limit = 2 * std::sqrt(s.model().properties.inertia[1] / s.tension());

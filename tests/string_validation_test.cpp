@@ -198,23 +198,18 @@ TEST(StringValidation, TwoModesDriveTheAxialSumFrequency) {
   EXPECT_NEAR(p.amplitude / p.predicted, 1, 0.03);
 }
 
-// 4a. Energy–momentum, lossless, mode 1 over 4 periods. At 0.5 mm the
-// energy is exact to 1e-12 of K + V (the target; measured 1.2e-13). At
-// millimetre amplitudes it is not: each step's energy changes by ~1e-14 of
-// K + V (~70 ε), with a sign bias that accumulates over a quarter period
-// (7.1e-12 at 5 mm, 4.7e-12 at 2 mm) and returns (bounded over 17640 steps,
-// long test). It depends neither on the solver tolerance (1e-13 … 1e-10),
-// nor on the solve's floor (about 5e-17 of the terms), nor on the
-// removable-singularity threshold κ_c of (3.6) (3 or 4); its cause is not
-// identified (docs/validation.md). Bound there: 1e-11 of K + V (stated,
-// instead of the 1e-12 target).
+// 4a. Energy–momentum, lossless, mode 1 over 4 periods: the energy is exact
+// to 1e-12 of K + V at every amplitude (measured 7e-14 at 0.5, 2 and 5 mm).
+// It needs (3.6)'s correction by Simpson's rule where c is below its
+// rounding, and (3.8)'s rank-one term wherever it exceeds the rounding of ρ:
+// dropping either leaves a one-signed error of 3–7e-12 at 2–5 mm.
 TEST(StringValidation, EnergyMomentumConservesTheEnergy) {
   for (double A : {0.5e-3, 2e-3, 5e-3}) {
     const testing::ModeOneRun m = testing::run_mode_one(c4(), kDt, A, 4, false, true);
     const testing::EnergyCheck e = testing::energy_check(m.record);
     std::printf("[ energy   ] energy-momentum, A %.1f mm, %ld steps: max |dE|/(K+V) %.3e, "
                 "/K(0) %.3e\n", A * 1e3, e.steps, e.vs_total, e.vs_vibration);
-    EXPECT_LT(e.vs_total, A < 1e-3 ? 1e-12 : 1e-11) << "A = " << A;
+    EXPECT_LT(e.vs_total, 1e-12) << "A = " << A;
   }
 }
 
@@ -241,8 +236,8 @@ TEST(StringValidation, ImplicitSchemeBoundsTheEnergyBelowItsStabilityLimit) {
 
 // 4c. Damping (Kelvin–Voigt τ = 1 µs on every strain component,
 // mass-proportional c = 50/s): K + V + D stays the initial energy while D
-// takes about half of K(0) (e^{−cT} over 4 periods); the bounds of 4a
-// (measured 9.7e-14 at 0.5 mm, 3.8e-12 at 2 mm).
+// takes about half of K(0) (e^{−cT} over 4 periods); the bound of 4a
+// (measured 7e-14 at 0.5 and 2 mm).
 TEST(StringValidation, DissipatedEnergyClosesTheBalance) {
   Damping d;
   d.kelvin_voigt.setConstant(1e-6);
@@ -253,7 +248,7 @@ TEST(StringValidation, DissipatedEnergyClosesTheBalance) {
     std::printf("[ energy   ] damped, A %.1f mm, %ld steps: D/K(0) %.3f, max |K+V+D - E0|/(K+V) "
                 "%.3e, /K(0) %.3e\n", A * 1e3, e.steps, e.dissipated_share, e.vs_total, e.vs_vibration);
     EXPECT_GT(e.dissipated_share, 0.4);
-    EXPECT_LT(e.vs_total, A < 1e-3 ? 1e-12 : 1e-11) << "A = " << A;
+    EXPECT_LT(e.vs_total, 1e-12) << "A = " << A;
   }
 }
 
