@@ -169,8 +169,9 @@ struct ElementTerms {
   /// Where the removable-singularity blends stand: |c|/c₀ of (3.6) and
   /// |ρ − D̃z|_W/(κν_d) of (3.8) (σ = 0 below 1, 1 above 2).
   double c_ratio = 0, defect_ratio = 0;
-  /// (3.6)'s c as evaluated and Simpson's c_S (0 below kSimpsonFloor), and
-  /// where the latter's gate γ stands: |ρ|_W/(kSimpsonFloor ℓ).
+  /// (3.6)'s c as evaluated and Simpson's c_S (computed where the blend
+  /// weighs it, 1 − σ > 0, or with want_B; 0 otherwise and below
+  /// kSimpsonFloor), and where the latter's gate γ stands: |ρ|_W/(kSimpsonFloor ℓ).
   double c = 0, c_simpson = 0, simpson_ratio = 0;
   Eigen::Matrix<double, 6, 12> B;  ///< only when requested (double)
 };
@@ -210,6 +211,8 @@ struct ElementJacobian {
 
 /// (3.5)–(3.8), (3.11) for one element at z = (ζ_a, ζ_b); with `jac` (T =
 /// double only) also ∂F_a/∂z, ∂F_b/∂z by the rules of the file comment.
+/// want_B: also B and Simpson's c_S where its weight is 0 (the diagnostic
+/// evaluation of energy_momentum_element; the scheme passes false).
 template <typename Map, typename T>
 void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T<T>& zb,
                     const NodeMaps<T>& ma, const NodeMaps<T>& mb, ElementTerms<T>* out,
@@ -313,7 +316,8 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   out->simpson_ratio = gate_x;
   const T s = abs_value(c) > c_noise ? smooth_switch(T(abs(c) / T(c_noise))) : T(0);
   const bool exact_part = value(s) > 0;
-  const bool simpson_part = gate_x > 1;  // (its weight 1 − σ may be 0: then a diagnostic)
+  // Where σ = 1, c_S has no weight: computed then only as a diagnostic.
+  const bool simpson_part = gate_x > 1 && (value(s) < 1 || want_B);
   // (3.14): inside the blend, σ(|c|/c₀) follows the rounding of c (c₀/κ_c):
   // the correction then rounds by σ'/κ_c · |c − γc_S|/(ρ·Wρ) |Wρ| (mapped to
   // the nodes below).

@@ -207,8 +207,8 @@ struct EnergyMomentumElement {
   Eigen::Matrix<double, 6, 12> B = Eigen::Matrix<double, 6, 12>::Zero();  ///< (3.8)
   double energy_new = 0, energy_old = 0;  ///< Φ_e(ρ), Φ_e(0)
   /// c = Φ_e(ρ) − Φ_e(0) − ∇Φ_e(ρ/2)·ρ of (3.6) as evaluated, and Simpson's
-  /// c_S = ρ·(∇Φ_e(0) + ∇Φ_e(ρ) − 2∇Φ_e(ρ/2))/6 (0 when the blend does not
-  /// use it: |c| resolved, or |ρ|_W below 1e-8 ℓ).
+  /// c_S = ρ·(∇Φ_e(0) + ∇Φ_e(ρ) − 2∇Φ_e(ρ/2))/6 (0 where |ρ|_W is below
+  /// 1e-8 ℓ, under its gate).
   double c = 0, c_simpson = 0;
 };
 

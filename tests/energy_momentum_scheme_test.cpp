@@ -118,7 +118,7 @@ TEST_P(EnergyMomentum, DiscreteDerivativeIdentities) {
 // (3.6)'s defect c = Φ(ρ) − Φ(0) − ∇Φ(ρ/2)·ρ = O(|ρ|³) and Simpson's
 // c_S = ρ·(∇Φ(0) + ∇Φ(ρ) − 2∇Φ(ρ/2))/6, which the scheme uses where c is
 // below its rounding, differ by O(|ρ|⁵): at increments where c is resolved,
-// |c_S − c|/|c| falls by 4 when z halves (measured 1.98–2.05; the dτ_ρ of
+// |c_S − c|/|c| falls by 4 when z halves (measured orders 1.9–2.2; the dτ_ρ of
 // ∇Φ(ρ) = dτ_ρᵀ… matters: without it Cayley's c_S is off at first order).
 TEST_P(EnergyMomentum, SimpsonDefectIsTheDiscreteGradientsDefectToFifthOrder) {
   test::Rng rng;
