@@ -31,6 +31,7 @@ void BlockThomas::resize(int n) {
   pivot_.resize(n);
   lower_.assign(n, Matrix6::Zero());
   coupling_.assign(n, Matrix6::Zero());
+  pivot_inverse_.assign(n, Matrix6::Zero());
 }
 
 bool BlockThomas::factor(const BlockTridiagonal& J, std::string* why) {
@@ -54,6 +55,7 @@ bool BlockThomas::factor(const BlockTridiagonal& J, std::string* why) {
       }
       return false;
     }
+    pivot_inverse_[a] = pivot_[a].inverse();
     if (a + 1 < n) coupling_[a] = pivot_[a].solve(J.upper[a]);
   }
   return true;
@@ -63,7 +65,7 @@ void BlockThomas::solve(std::span<Vector6> x) const {
   const int n = static_cast<int>(x.size());
   for (int a = 0; a < n; ++a) {
     if (a > 0) x[a] -= lower_[a] * x[a - 1];
-    x[a] = pivot_[a].solve(x[a]);
+    x[a] = pivot_inverse_[a] * x[a];
   }
   for (int a = n - 2; a >= 0; --a) x[a] -= coupling_[a] * x[a + 1];
 }

@@ -103,7 +103,11 @@ class BlockThomas {
 
  private:
   std::vector<Eigen::PartialPivLU<Matrix6>> pivot_;
-  std::vector<Matrix6> lower_, coupling_;  ///< L_a and C_a = S_a⁻¹ U_a
+  /// L_a, C_a = S_a⁻¹ U_a and S_a⁻¹ (formed once per factorisation: a 6×6
+  /// product per block and solve instead of two triangular solves; the solve
+  /// is the chord iteration's direction, its accuracy that of the
+  /// preconditioner, not of the equations).
+  std::vector<Matrix6> lower_, coupling_, pivot_inverse_;
 };
 
 /// What a coupled scheme gives the solver (file comment).

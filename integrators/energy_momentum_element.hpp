@@ -102,8 +102,7 @@ inline double smooth_switch_derivative(double x) {
 
 /// Per element and step: what depends on g^j only.
 struct ElementFrame {
-  Se3 h, h_inv;           ///< h = (g_a^j)⁻¹ g_b^j
-  Matrix6 Ad_h, Ad_h_inv;
+  Se3 h, h_inv;           ///< h = (g_a^j)⁻¹ g_b^j (Ad_h is formed where a Jacobian needs it)
   /// K = G⁻¹ Ad_{h⁻¹}ᵀ W₆, G = W₆ + Ad_{h⁻¹}ᵀ W₆ Ad_{h⁻¹}: k = K d in (3.8) (Q)
   Matrix6 K;
   Vector6 W6, W6_inv;     ///< diag(ℓ², ℓ², ℓ², 1, 1, 1) and its inverse
@@ -123,8 +122,6 @@ ElementFrame make_frame(const Discretisation& d, int e, const Se3& h, double dt 
   ElementFrame f;
   f.h = h;
   f.h_inv = h.inverse();
-  f.Ad_h = h.Ad();
-  f.Ad_h_inv = f.h_inv.Ad();
   f.ell = d.element_length(e);
   f.hr_norm = h.r.norm();
   f.W6 << f.ell * f.ell, f.ell * f.ell, f.ell * f.ell, 1, 1, 1;
@@ -185,18 +182,23 @@ struct NodeMaps {
   Matrix6 dtau, dtau_half;
 };
 
+/// In place (the scheme's buffers: no copy of the 6×6 blocks).
+template <typename Map, typename T>
+void node_maps(const Vector6T<T>& zeta, bool jacobian, NodeMaps<T>* m) {
+  const Vector6T<T> half = zeta / T(2);
+  m->tau = Map::tau(zeta);
+  m->tau_half = Map::tau(half);
+  if constexpr (std::is_same_v<T, double>) {
+    if (jacobian) {
+      m->dtau = Map::dtau(zeta);
+      m->dtau_half = Map::dtau(half);
+    }
+  }
+}
 template <typename Map, typename T>
 NodeMaps<T> node_maps(const Vector6T<T>& zeta, bool jacobian) {
   NodeMaps<T> m;
-  const Vector6T<T> half = zeta / T(2);
-  m.tau = Map::tau(zeta);
-  m.tau_half = Map::tau(half);
-  if constexpr (std::is_same_v<T, double>) {
-    if (jacobian) {
-      m.dtau = Map::dtau(zeta);
-      m.dtau_half = Map::dtau(half);
-    }
-  }
+  node_maps<Map, T>(zeta, jacobian, &m);
   return m;
 }
 
@@ -221,6 +223,12 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   using std::sqrt;
   constexpr bool kHand = std::is_same_v<T, double>;
   const bool J = kHand && jac != nullptr;
+  // Ad_h, Ad_{h⁻¹}: only the Jacobians use them as matrices.
+  Matrix6 Ad_h, Ad_h_inv;
+  if (J) {
+    Ad_h = f.h.Ad();
+    Ad_h_inv = f.h_inv.Ad();
+  }
   const Se3T<T> h = f.h.cast<T>();
   const Se3T<T> h_inv = f.h_inv.cast<T>();
   const T ell(f.ell);
@@ -246,7 +254,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       Matrix6x12& D_hnew = jac->D_hnew;
       D_hnew.leftCols<6>() = -(ta_inv.Ad() * ma.dtau);
       D_hnew.rightCols<6>() = Se3(ta_inv * h).Ad() * mb.dtau;
-      jac->J_rho = (Map::dtau_inv(rho) * f.Ad_h_inv) * D_hnew;
+      jac->J_rho = (Map::dtau_inv(rho) * Ad_h_inv) * D_hnew;
       jac->J_energy = (stress_new.transpose() * Map::dtau_inv(x_new)) * D_hnew;
     }
   }
@@ -263,11 +271,11 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       const Matrix6 dt2 = Map::dtau(rho2);
       const Matrix6 dinv_mid = Map::dtau_inv(x_mid);
       // ∂x_mid/∂ρ = dτ⁻¹_{x_mid} Ad_h dτ_{ρ/2} / 2
-      const Matrix6 X = (0.5 * dinv_mid) * (f.Ad_h * dt2);
+      const Matrix6 X = (0.5 * dinv_mid) * (Ad_h * dt2);
       // ∂y/∂x_mid = P(x_mid, λ) + dτ⁻¹ᵀ ℂ/ℓ;  ∂∇Φ/∂ρ = dt2ᵀ(Ad_hᵀ ∂y/∂x_mid X − P(ρ/2, ∇Φ)/2)
       const Matrix6 Y = Map::dtau_inv_transpose_jacobian(x_mid, lambda) +
                         dinv_mid.transpose() * (f.stiffness / f.ell).asDiagonal();
-      const Matrix6 G = dt2.transpose() * (f.Ad_h.transpose() * (Y * X) -
+      const Matrix6 G = dt2.transpose() * (Ad_h.transpose() * (Y * X) -
                                            0.5 * Map::dtau_inv_transpose_jacobian(rho2, grad));
       jac->J_grad = G * jac->J_rho;
     }
@@ -358,7 +366,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
           const Matrix6 Y_new = Map::dtau_inv_transpose_jacobian(x_new, stress_new) +
                                 dinv_new.transpose() * (f.stiffness / f.ell).asDiagonal();
           // ∂x_new/∂z = dτ⁻¹_{x_new} 𝒟h_new; ∇Φ_e(ρ) = dτ_ρᵀ w_new
-          const Matrix6x12 J_wnew = f.Ad_h.transpose() * (Y_new * (dinv_new * jac->D_hnew));
+          const Matrix6x12 J_wnew = Ad_h.transpose() * (Y_new * (dinv_new * jac->D_hnew));
           const Matrix6 dt_rho = Map::dtau(rho);
           const Vector6 grad_new = dt_rho.transpose() * w_new;
           const Vector6 second = f.w_old + grad_new - 2 * grad;  // grad: ∇Φ_e(ρ/2) still
@@ -422,7 +430,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       }
     const Vector6 ra = Ay.transpose() * (Dm.transpose() * c_blend_rounding);
     out->rounding_a += ra;
-    out->rounding_b += f.Ad_h.cwiseAbs().transpose() * ra;
+    out->rounding_b += f.h.Ad().cwiseAbs().transpose() * ra;
   }
   if constexpr (kHand) {
     if (J) {
@@ -438,20 +446,20 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
       J_rhom.rightCols<6>() = Dinv_m * (0.5 * (Yh.Ad() * mb.dtau_half));
       // q2 = Ad_Y Ad_h d, ∂d/∂z = [−Ad_{h⁻¹}, I]: Ad_Y Ad_h ∂d = Ad_Y [−I, Ad_h].
       J_q2.leftCols<6>() = -Ad_Y - ad<double>(q2) * D_Y.leftCols<6>();
-      J_q2.rightCols<6>() = Ad_Y * f.Ad_h;
+      J_q2.rightCols<6>() = Ad_Y * Ad_h;
       Matrix6x12 J_v1 = Map::dtau_inv_transpose_jacobian(rho_m, grad) * J_rhom +
                         Dinv_m.transpose() * jac->J_grad;
       J_v1.leftCols<6>() += coadjoint_matrix(v1) * D_Y.leftCols<6>();
       const Matrix6x12 J_pull = Ad_Y.transpose() * J_v1;
       jac->force_a = -J_pull;
-      jac->force_b = f.Ad_h.transpose() * J_pull;
+      jac->force_b = Ad_h.transpose() * J_pull;
     }
   }
   if (want_B) {
     const Matrix6T<T> Dt = Map::dtau_inv(rho_m);
     const Matrix6T<T> A = Se3T<T>(Yh * h_inv).Ad();
     const Matrix6T<T> Da = -(Dt * A);
-    const Matrix6T<T> Db = Dt * (A * f.Ad_h.cast<T>());
+    const Matrix6T<T> Db = Dt * (A * f.h.Ad().cast<T>());
     for (int i = 0; i < 6; ++i)
       for (int j = 0; j < 6; ++j) {
         out->B(i, j) = value(Da(i, j));
@@ -503,11 +511,11 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
                  (Dinv_m.transpose() * cvec).transpose() * J_q2;
         };
         Matrix6x12 J_d;
-        J_d.leftCols<6>() = -f.Ad_h_inv;
+        J_d.leftCols<6>() = -Ad_h_inv;
         J_d.rightCols<6>().setIdentity();
         const Matrix6x12 J_k = f.K * J_d;
         const Matrix6x12 J_ua = -J_k;
-        const Matrix6x12 J_ub = J_d - f.Ad_h_inv * J_k;
+        const Matrix6x12 J_ub = J_d - Ad_h_inv * J_k;
         const Row12 J_den = 2 * (Wua.transpose() * J_ua + Wub.transpose() * J_ub);
         const Row12 J_sd = defect_row(Wdefect) / sd;
         const double db = smooth_switch_derivative(sd / (kKappa * nu_d)) / (kKappa * nu_d);

@@ -145,6 +145,8 @@ class EnergyMomentumScheme final : public Integrator, private detail::CoupledSys
   void evaluate_terms(bool jacobians, Terms* t) const;
   /// One element's part of evaluate_terms.
   void element_terms(int e, bool jacobians, Terms* t) const;
+  /// Node a's terms of (3.4) into *t (maps, node rows, f̄, magnitude).
+  void node_terms(int a, bool jacobians, Terms* t) const;
   /// r_a = node + element contributions (all six rows of (3.4)).
   Vector6 raw_residual(const Terms& t, int a) const;
   /// The rows of node a that are equations (masked; a driven pin's reduced, (3.13)).
@@ -353,7 +355,7 @@ void EnergyMomentumScheme<Map>::set_frame_step(double h) {
 }
 
 template <typename Map>
-void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) const {
+LIEBEAM_FLATTEN void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) const {
   const double dt = h_;
   const ElementFrame& f = frames_[e];
   ElementTerms<double> out;
@@ -390,23 +392,28 @@ void EnergyMomentumScheme<Map>::element_terms(int e, bool jacobians, Terms* t) c
 }
 
 template <typename Map>
+LIEBEAM_FLATTEN void EnergyMomentumScheme<Map>::node_terms(int a, bool jacobians, Terms* t) const {
+  const double dt = h_;
+  const double c = mass_damping_;
+  const Vector6& M = mass_[a];
+  const Vector6& ks = row_weight_[a];
+  detail::em::node_maps<Map, double>(zeta_[a], jacobians, &t->maps[a]);
+  t->node[a] = detail::em::node_residual<Map, double>(zeta_[a], t->maps[a], M, mu_[a], g_[a],
+                                                      load_mean_[a], dt, c, &t->load_bar[a],
+                                                      jacobians ? &jac_.node[a] : nullptr);
+  t->magnitude[a] = c != 0 ? 0.5 * c * ks.cwiseProduct(Vector6(M.cwiseProduct(zeta_[a]))).norm() : 0;
+  t->magnitude[a] += ks.cwiseProduct(Vector6((M / dt).cwiseProduct(zeta_[a]))).norm() +
+                     ks.cwiseProduct(mu_[a]).norm() +
+                     0.5 * dt * ks.cwiseProduct(t->load_bar[a]).norm();
+}
+
+template <typename Map>
 void EnergyMomentumScheme<Map>::evaluate_terms(bool jacobians, Terms* t) const {
   const Discretisation& d = discretisation();
   const int n = d.nodes(), N = d.elements();
   const double dt = h_;
   const double c = mass_damping_;
-  for (int a = 0; a < n; ++a) {
-    const Vector6& M = mass_[a];
-    const Vector6& ks = row_weight_[a];
-    t->maps[a] = detail::em::node_maps<Map, double>(zeta_[a], jacobians);
-    t->node[a] = detail::em::node_residual<Map, double>(zeta_[a], t->maps[a], M, mu_[a], g_[a],
-                                                        load_mean_[a], dt, c, &t->load_bar[a],
-                                                        jacobians ? &jac_.node[a] : nullptr);
-    t->magnitude[a] = c != 0 ? 0.5 * c * ks.cwiseProduct(Vector6(M.cwiseProduct(zeta_[a]))).norm() : 0;
-    t->magnitude[a] += ks.cwiseProduct(Vector6((M / dt).cwiseProduct(zeta_[a]))).norm() +
-                       ks.cwiseProduct(mu_[a]).norm() +
-                       0.5 * dt * ks.cwiseProduct(t->load_bar[a]).norm();
-  }
+  for (int a = 0; a < n; ++a) node_terms(a, jacobians, t);
   detail::parallel_for(threads_, N, [&](int e) { element_terms(e, jacobians, t); });
   if (jacobians) jacobian_available_ = true;
   t->delta_energy = 0;
