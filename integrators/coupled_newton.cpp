@@ -56,7 +56,7 @@ bool BlockThomas::factor(const BlockTridiagonal& J, std::string* why) {
       return false;
     }
     pivot_inverse_[a] = pivot_[a].inverse();
-    if (a + 1 < n) coupling_[a] = pivot_[a].solve(J.upper[a]);
+    if (a + 1 < n) coupling_[a].noalias() = pivot_inverse_[a] * J.upper[a];
   }
   return true;
 }

@@ -112,6 +112,7 @@ struct ElementFrame {
   double ell = 0;
   double hr_norm = 0;     ///< |h.r|
   double energy_old = 0;  ///< Φ_e(0)
+  Vector6 x_old = Vector6::Zero();  ///< τ⁻¹(h) = ℓη^j
   /// ∇Φ_e(0) = Ad_hᵀ dτ⁻¹_{x₀}ᵀ λ(x₀), x₀ = τ⁻¹(h) = ℓη^j (Simpson's c of (3.6))
   Vector6 w_old = Vector6::Zero();
 };
@@ -143,10 +144,10 @@ ElementFrame make_frame(const Discretisation& d, int e, const Se3& h, double dt 
   }
   f.eta0 = d.reference_strain(e);
   f.stiffness = d.stiffness();
-  const Vector6 x_old = Map::tau_inv(h);
-  f.energy_old = d.element_energy(e, Vector6(x_old / f.ell));
-  const Vector6 lambda_old = f.stiffness.cwiseProduct(Vector6(x_old / f.ell - f.eta0));
-  f.w_old = coadjoint<double>(h, Map::dtau_inv_transpose_times(x_old, lambda_old));
+  f.x_old = Map::tau_inv(h);
+  f.energy_old = d.element_energy(e, Vector6(f.x_old / f.ell));
+  const Vector6 lambda_old = f.stiffness.cwiseProduct(Vector6(f.x_old / f.ell - f.eta0));
+  f.w_old = coadjoint<double>(h, Map::dtau_inv_transpose_times(f.x_old, lambda_old));
   const Vector6& kv = d.model().damping.kelvin_voigt;
   f.viscous = dt > 0 && d.model().damping.has_kelvin_voigt();
   if (f.viscous) f.viscosity = kv.cwiseProduct(f.stiffness) / (f.ell * dt);
@@ -236,14 +237,29 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   // (3.5): new relative pose τ_a⁻¹ h τ_b = h τ(ρ). Both maps commute with
   // conjugation, g τ(x) g⁻¹ = τ(Ad_g x), so h⁻¹τ(ζ_a)⁻¹h = τ(−ẑ_a) with
   // ẑ_a = Ad_{h⁻¹}ζ_a, and τ(ρ) = τ(−ẑ_a) τ(ζ_b). ρ then rounds at ε|ζ|,
-  // not at ε(ℓ + |h.r|) as h⁻¹τ(ζ_a)⁻¹hτ(ζ_b) does, and costs a map and one
-  // product where an inverse and two products were.
+  // not at ε(ℓ + |h.r|) as h⁻¹τ(ζ_a)⁻¹hτ(ζ_b) does.
+  // Cayley composes the poses without forming their products
+  // (CayleyMap::tau_inv_of_product): τ(ρ) has the translation
+  // r_ρ = cay(−ω̂_a) t_b + t(−ẑ_a), h τ(ρ) the translation h.R r_ρ + h.r, and
+  // h's rotation the coordinates of x₀ = τ⁻¹(h) (at ρ = 0, x_new = x₀ exactly).
+  // The same for x_mid and ρ_m below. Exp composes the matrices.
+  constexpr bool kCayley = std::is_same_v<Map, CayleyMap>;
   const Se3T<T>& tb = mb.tau;
   const Vector6T<T> za_hat = adjoint_action<T>(h_inv, za);
-  const Se3T<T> tau_rho = Se3T<T>(Map::tau(Vector6T<T>(-za_hat))) * tb;
-  const Se3T<T> h_new = h * tau_rho;
-  const Vector6T<T> rho = Map::tau_inv(tau_rho);
-  const Vector6T<T> x_new = Map::tau_inv(h_new);
+  const Vector6T<T> x_h = f.x_old.cast<T>();
+  Vector6T<T> rho, x_new;
+  if constexpr (kCayley) {
+    const Vector3T<T> wa = -angular(za_hat);
+    const Vector3T<T> r_rho =
+        CayleyMap::rotate<T>(wa, tb.r) + CayleyMap::translation<T>(Vector6T<T>(-za_hat));
+    rho = CayleyMap::tau_inv_of_product<T>(wa, Vector3T<T>(angular(zb)), r_rho);
+    x_new = CayleyMap::tau_inv_of_product<T>(Vector3T<T>(angular(x_h)), Vector3T<T>(angular(rho)),
+                                             Vector3T<T>(h.R * r_rho + h.r));
+  } else {
+    const Se3T<T> tau_rho = Se3T<T>(Map::tau(Vector6T<T>(-za_hat))) * tb;
+    rho = Map::tau_inv(tau_rho);
+    x_new = Map::tau_inv(Se3T<T>(h * tau_rho));
+  }
   const Vector6T<T> strain_new = x_new / ell - f.eta0.cast<T>();
   const Vector6T<T> stress_new = f.stiffness.cast<T>().cwiseProduct(strain_new);
   const T energy_new = T(0.5) * ell * strain_new.dot(stress_new);
@@ -260,7 +276,12 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   }
   // ∇Φ_e(ρ/2) = dτ_{ρ/2}ᵀ Ad_hᵀ dτ⁻¹_{ℓη}ᵀ λ at η = τ⁻¹(h τ(ρ/2))/ℓ.
   const Vector6T<T> rho2 = rho / T(2);
-  const Vector6T<T> x_mid = Map::tau_inv(Se3T<T>(h * Map::tau(rho2)));
+  Vector6T<T> x_mid;
+  if constexpr (kCayley)
+    x_mid = CayleyMap::tau_inv_of_product<T>(Vector3T<T>(angular(x_h)), Vector3T<T>(angular(rho2)),
+                                             Vector3T<T>(h.R * CayleyMap::translation<T>(rho2) + h.r));
+  else
+    x_mid = Map::tau_inv(Se3T<T>(h * Map::tau(rho2)));
   const Vector6T<T> lambda =
       f.stiffness.cast<T>().cwiseProduct(Vector6T<T>(x_mid / ell - f.eta0.cast<T>()));
   const Vector6T<T> y_mid = Map::dtau_inv_transpose_times(x_mid, lambda);
@@ -401,7 +422,13 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   // conjugation (above) Yh = τ(−ẑ_a/2), so Y = τ(−ẑ_a/2) h⁻¹.
   const Se3T<T>& tb_half = mb.tau_half;
   const Se3T<T> Yh = Map::tau(Vector6T<T>(-za_hat / T(2)));
-  const Vector6T<T> rho_m = Map::tau_inv(Se3T<T>(Yh * tb_half));
+  Vector6T<T> rho_m;
+  if constexpr (kCayley)
+    rho_m = CayleyMap::tau_inv_of_product<T>(Vector3T<T>(-angular(za_hat) / T(2)),
+                                             Vector3T<T>(angular(zb) / T(2)),
+                                             Vector3T<T>(Yh.R * tb_half.r + Yh.r));
+  else
+    rho_m = Map::tau_inv(Se3T<T>(Yh * tb_half));
   // d = ζ_b − ẑ_a, the non-rigid part of z (zero exactly on S): D̃z and Qz
   // are linear in d, so computing them from d loses nothing to cancellation
   // when z is nearly rigid.

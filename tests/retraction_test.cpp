@@ -518,6 +518,40 @@ TEST(CayleyMapClosedForm, RotationAboutZ) {
   EXPECT_MATRIX_NEAR(CayleyMap::tau(twist<double>(Vector3::Zero(), v)).r, v, 0.0);
 }
 
+TEST(CayleyMapComposition, GibbsCompositionIsTauInvOfTheProduct) {
+  // cay(ω₁)cay(ω₂) = cay((ω₁ + ω₂ + ½ω₁×ω₂)/(1 − ¼ω₁·ω₂)): tau_inv_of_product
+  // with r = R₁t₂ + t₁ (formed by rotate and translation) against τ⁻¹ of the
+  // matrix product; near-identity pairs (the energy–momentum kernel's use:
+  // increments of 1e-3 and 1e-9 composed with an element's pose) and generic
+  // ones, up to rotation angles of about 2.7 (|ω| = 10).
+  Rng rng;
+  int checked = 0;
+  for (const double s1 : {1e-9, 1e-3, 0.3, 2.0})
+    for (const double s2 : {1e-9, 1e-3, 0.3, 2.0})
+      for (int i = 0; i < 25; ++i) {
+        const Vector6 x1 = rng.twist(s1, 1.0), x2 = rng.twist(s2, 1.0);
+        const Se3 g1 = CayleyMap::tau(x1), g2 = CayleyMap::tau(x2);
+        EXPECT_MATRIX_NEAR(CayleyMap::translation(x1), g1.r, 2 * kEps * g1.r.norm());
+        EXPECT_MATRIX_NEAR(CayleyMap::rotate<double>(angular(x1), linear(x2)),
+                           Vector3(g1.R * linear(x2)), 4 * kEps * linear(x2).norm());
+        const Vector3 r = CayleyMap::rotate<double>(angular(x1), g2.r) + CayleyMap::translation(x1);
+        const Vector6 x = CayleyMap::tau_inv_of_product<double>(angular(x1), angular(x2), r);
+        const Vector6 expected = CayleyMap::tau_inv(Se3(g1 * g2));
+        // The product's conditioning (1 + |ω|²/4 of each factor and of the result).
+        const double cond = (1 + x1.squaredNorm() / 4) * (1 + x2.squaredNorm() / 4) *
+                            (1 + expected.squaredNorm() / 4);
+        EXPECT_MATRIX_NEAR(x, expected, 16 * kEps * cond * (1 + expected.norm()))
+            << "x1 = " << x1.transpose() << ", x2 = " << x2.transpose();
+        // Composed with the identity: the other factor's coordinates, ω exactly.
+        const Vector6 alone =
+            CayleyMap::tau_inv_of_product<double>(angular(x1), Vector3::Zero(), g1.r);
+        EXPECT_MATRIX_NEAR(angular(alone), angular(x1), 0.0);
+        EXPECT_MATRIX_NEAR(alone, x1, kRoundTripTol * (1 + x1.squaredNorm()) * (1 + x1.norm()));
+        ++checked;
+      }
+  EXPECT_EQ(checked, 400);
+}
+
 TEST(Retraction, NamesRoundTrip) {
   for (const RetractionKind k : {RetractionKind::kCayley, RetractionKind::kExp}) {
     RetractionKind parsed{};

@@ -56,6 +56,37 @@ struct CayleyMap {
     return Se3T<T>(R, Vector3T<T>(v + (k / T(4)) * (T(2) * wv + w.cross(wv))));
   }
 
+  /// The translation t of τ(ξ) alone (no rotation matrix).
+  template <typename T>
+  static Vector3T<T> translation(const Vector6T<T>& xi) {
+    const Vector3T<T> w = angular(xi), v = linear(xi);
+    const T k = T(4) / (T(4) + w.squaredNorm());
+    const Vector3T<T> wv = w.cross(v);
+    return v + (k / T(4)) * (T(2) * wv + w.cross(wv));
+  }
+
+  /// cay(ω) x without the matrix: x + k(ω×x + ½ ω×(ω×x)).
+  template <typename T>
+  static Vector3T<T> rotate(const Vector3T<T>& w, const Vector3T<T>& x) {
+    const T k = T(4) / (T(4) + w.squaredNorm());
+    const Vector3T<T> wx = w.cross(x);
+    return x + k * (wx + T(0.5) * w.cross(wx));
+  }
+
+  /// τ⁻¹(g₁g₂) from the Cayley coordinates ω₁, ω₂ of the two rotations and
+  /// the product's translation r = R₁t₂ + t₁: the rotations compose as
+  /// Rodrigues–Gibbs vectors (ω/2), cay(ω₁)cay(ω₂) = cay(ω) with
+  /// <pre>
+  ///   ω = (ω₁ + ω₂ + ½ ω₁×ω₂)/(1 − ¼ ω₁·ω₂),   v = r − ½ ω×r,
+  /// </pre>
+  /// no 3×3 product, and ω rounds at ε(|ω₁| + |ω₂|) (from the matrix, at ε).
+  template <typename T>
+  static Vector6T<T> tau_inv_of_product(const Vector3T<T>& w1, const Vector3T<T>& w2,
+                                        const Vector3T<T>& r) {
+    const Vector3T<T> w = (w1 + w2 + T(0.5) * w1.cross(w2)) / (T(1) - T(0.25) * w1.dot(w2));
+    return twist<T>(w, Vector3T<T>(r - w.cross(r) / T(2)));
+  }
+
   /// ω = 2 vee(R − Rᵀ)/(1 + tr R),  v = (I − ω^/2) r.
   template <typename T>
   static Vector6T<T> tau_inv(const Se3T<T>& g) {
