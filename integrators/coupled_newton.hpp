@@ -89,9 +89,11 @@ struct BlockTridiagonal {
 ///   S_0 = D_0,  S_a = D_a − L_a C_{a−1},  C_a = S_a⁻¹ U_a
 ///   forward  y_a = S_a⁻¹ (b_a − L_a y_{a−1}),   backward  x_a = y_a − C_a x_{a+1}
 /// </pre>
-/// Each pivot block S_a by partial-pivot LU; no pivoting between blocks
-/// (the coupled schemes' Jacobians are dominated by M/Δt plus a
-/// stiffness-like coupling, for which block elimination is stable).
+/// Each pivot block S_a by partial-pivot LU, which forms S_a⁻¹ once per
+/// factorisation (the solves then apply it: one 6×6 product a block); no
+/// pivoting between blocks (the coupled schemes' Jacobians are dominated by
+/// M/Δt plus a stiffness-like coupling, for which block elimination is
+/// stable).
 class BlockThomas {
  public:
   void resize(int n);

@@ -34,7 +34,10 @@
 /// with conjugation, g τ(x) g⁻¹ = τ(Ad_g x), so the relative increments are
 /// formed without products by h: τ(ρ) = τ(−ẑ_a) τ(ζ_b) and, in (3.7),
 /// Ad_{h⁻¹τ(ζ_a/2)⁻¹h} = Ad_{τ(−ẑ_a/2)}, ẑ_a = Ad_{h⁻¹}ζ_a. ρ and ρ_m then
-/// round at ε|ζ|, not at ε(ℓ + |h.r|).
+/// round at ε|ζ|, not at ε(ℓ + |h.r|). With Cayley the poses are not
+/// multiplied at all: τ⁻¹ of a product comes from the factors' rotation
+/// coordinates by the Rodrigues–Gibbs composition
+/// (CayleyMap::tau_inv_of_product, docs/design.md §3).
 /// Q is the W-orthogonal projector along S = range [I; Ad_{h⁻¹}] (the rigid
 /// increments ζ_a = Ad_{g_a⁻¹}χ, on which ρ ≡ 0), W = diag(ℓ²I₃, I₃) per node
 /// (units of length²). Then
