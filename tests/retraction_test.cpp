@@ -523,7 +523,7 @@ TEST(CayleyMapComposition, GibbsCompositionIsTauInvOfTheProduct) {
   // with r = R₁t₂ + t₁ (formed by rotate and translation) against τ⁻¹ of the
   // matrix product; near-identity pairs (the energy–momentum kernel's use:
   // increments of 1e-3 and 1e-9 composed with an element's pose) and generic
-  // ones, up to rotation angles of about 2.7 (|ω| = 10).
+  // ones (rotation scales 1e-9 … 2).
   Rng rng;
   int checked = 0;
   for (const double s1 : {1e-9, 1e-3, 0.3, 2.0})
