@@ -568,10 +568,13 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
 }
 
 /// The double kernel with every callee inlined into it (what the scheme
-/// runs: fewer calls and better scheduling of the fixed-size products). The
-/// Jet instantiations of the tests go without: flattened, they take many
-/// minutes to compile; so does a sanitized build (over 20 minutes for this
-/// one function under -fsanitize=address), which therefore goes without too.
+/// runs: fewer calls and better scheduling of the fixed-size products; the
+/// scheme's element and node terms are flattened the same way, so that the
+/// kernel's and the maps' results are written where they are kept, not
+/// returned and copied). The Jet instantiations of the tests go without:
+/// flattened, they take many minutes to compile; so does a sanitized build
+/// (over 20 minutes for this one function under -fsanitize=address), which
+/// therefore goes without too.
 #if defined(__SANITIZE_ADDRESS__)
 #define LIEBEAM_FLATTEN
 #else
