@@ -28,7 +28,6 @@ void BlockTridiagonal::set_zero() {
 }
 
 void BlockThomas::resize(int n) {
-  pivot_.resize(n);
   lower_.assign(n, Matrix6::Zero());
   coupling_.assign(n, Matrix6::Zero());
   pivot_inverse_.assign(n, Matrix6::Zero());
@@ -37,15 +36,16 @@ void BlockThomas::resize(int n) {
 bool BlockThomas::factor(const BlockTridiagonal& J, std::string* why) {
   const int n = J.size();
   Matrix6 S;
+  Eigen::PartialPivLU<Matrix6> lu;
   for (int a = 0; a < n; ++a) {
     S = J.diag[a];
     if (a > 0) {
       lower_[a] = J.lower[a];
       S.noalias() -= lower_[a] * coupling_[a - 1];
     }
-    pivot_[a].compute(S);
-    const auto u = pivot_[a].matrixLU().diagonal();
-    const double largest = pivot_[a].matrixLU().cwiseAbs().maxCoeff();
+    lu.compute(S);
+    const auto u = lu.matrixLU().diagonal();
+    const double largest = lu.matrixLU().cwiseAbs().maxCoeff();
     if (!(std::isfinite(largest) && u.cwiseAbs().minCoeff() > 1e-300 * largest)) {
       if (why) {
         std::ostringstream os;
@@ -55,7 +55,7 @@ bool BlockThomas::factor(const BlockTridiagonal& J, std::string* why) {
       }
       return false;
     }
-    pivot_inverse_[a] = pivot_[a].inverse();
+    pivot_inverse_[a] = lu.inverse();
     if (a + 1 < n) coupling_[a].noalias() = pivot_inverse_[a] * J.upper[a];
   }
   return true;

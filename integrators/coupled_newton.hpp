@@ -104,7 +104,6 @@ class BlockThomas {
   void solve(std::span<Vector6> x) const;
 
  private:
-  std::vector<Eigen::PartialPivLU<Matrix6>> pivot_;
   /// L_a, C_a = S_a⁻¹ U_a and S_a⁻¹ (formed once per factorisation: a 6×6
   /// product per block and solve instead of two triangular solves; the solve
   /// is the chord iteration's direction, its accuracy that of the

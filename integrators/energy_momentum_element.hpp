@@ -246,15 +246,18 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   constexpr bool kCayley = std::is_same_v<Map, CayleyMap>;
   const Se3T<T>& tb = mb.tau;
   const Vector6T<T> za_hat = adjoint_action<T>(h_inv, za);
-  const Vector6T<T> x_h = f.x_old.cast<T>();
+  // Cayley: τ⁻¹(h g) for g with rotation coordinates w and translation t.
+  auto through_h = [&](const Vector3T<T>& w, const Vector3T<T>& t) {
+    return CayleyMap::tau_inv_of_product<T>(Vector3T<T>(angular(f.x_old).template cast<T>()), w,
+                                            Vector3T<T>(h.R * t + h.r));
+  };
   Vector6T<T> rho, x_new;
   if constexpr (kCayley) {
     const Vector3T<T> wa = -angular(za_hat);
     const Vector3T<T> r_rho =
         CayleyMap::rotate<T>(wa, tb.r) + CayleyMap::translation<T>(Vector6T<T>(-za_hat));
     rho = CayleyMap::tau_inv_of_product<T>(wa, Vector3T<T>(angular(zb)), r_rho);
-    x_new = CayleyMap::tau_inv_of_product<T>(Vector3T<T>(angular(x_h)), Vector3T<T>(angular(rho)),
-                                             Vector3T<T>(h.R * r_rho + h.r));
+    x_new = through_h(Vector3T<T>(angular(rho)), r_rho);
   } else {
     const Se3T<T> tau_rho = Se3T<T>(Map::tau(Vector6T<T>(-za_hat))) * tb;
     rho = Map::tau_inv(tau_rho);
@@ -278,8 +281,7 @@ void element_kernel(const ElementFrame& f, const Vector6T<T>& za, const Vector6T
   const Vector6T<T> rho2 = rho / T(2);
   Vector6T<T> x_mid;
   if constexpr (kCayley)
-    x_mid = CayleyMap::tau_inv_of_product<T>(Vector3T<T>(angular(x_h)), Vector3T<T>(angular(rho2)),
-                                             Vector3T<T>(h.R * CayleyMap::translation<T>(rho2) + h.r));
+    x_mid = through_h(Vector3T<T>(angular(rho2)), CayleyMap::translation<T>(rho2));
   else
     x_mid = Map::tau_inv(Se3T<T>(h * Map::tau(rho2)));
   const Vector6T<T> lambda =

@@ -39,7 +39,7 @@ struct CayleyMap {
   /// schemes evaluate it twice per node and iteration).
   template <typename T>
   static Se3T<T> tau(const Vector6T<T>& xi) {
-    const Vector3T<T> w = angular(xi), v = linear(xi);
+    const Vector3T<T> w = angular(xi);
     const T w2 = w.squaredNorm();
     const T k = T(4) / (T(4) + w2);
     const T kh = k / T(2);
@@ -52,8 +52,7 @@ struct CayleyMap {
     R(2, 0) -= kw.y();
     R(1, 2) -= kw.x();
     R(2, 1) += kw.x();
-    const Vector3T<T> wv = w.cross(v);
-    return Se3T<T>(R, Vector3T<T>(v + (k / T(4)) * (T(2) * wv + w.cross(wv))));
+    return Se3T<T>(R, translation(xi));
   }
 
   /// The translation t of τ(ξ) alone (no rotation matrix).
