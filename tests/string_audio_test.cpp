@@ -225,7 +225,7 @@ TEST(Pluck, ReleaseStartsAtAmplitudeAtRest) {
 
 // A large release (the pitch-glide example: 5 mm at 0.3 L, 40 elements,
 // losses; 0.05 s = 2205 steps): K + V + D − W stays at round-off (measured
-// 1.1e-12 of max(K + V)). The (3.6) correction c = O(|ρ|³) has one sign:
+// 2e-12 of max(K + V)). The (3.6) correction c = O(|ρ|³) has one sign:
 // dropped below its rounding threshold instead of taken by Simpson's rule,
 // it leaves a drift that grows with the run (6e-11 here; 3.4e-9 with the
 // threshold 16× higher).

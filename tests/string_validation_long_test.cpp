@@ -120,7 +120,7 @@ TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
     std::printf("[ energy   ] N=50 energy-momentum, A 2 mm, %ld steps: max |dE|/(K+V) %.3e, "
                 "/K(0) %.3e; halves %.3e / %.3e of K(0)\n", e.steps, e.vs_total, e.vs_vibration,
                 e.first_half, e.second_half);
-    EXPECT_LT(e.vs_total, 1e-12);  // measured 5.5e-14
+    EXPECT_LT(e.vs_total, 1e-12);  // measured 5.8e-14
     EXPECT_LT(e.second_half, 2 * e.first_half);  // no drift
   }
   {
@@ -133,7 +133,7 @@ TEST(StringValidationLong, EnergyOverATenthOfASecondAtN50) {
                 "%.3e, /K(0) %.3e; halves %.3e / %.3e of K(0)\n", e.steps, e.dissipated_share,
                 e.vs_total, e.vs_vibration, e.first_half, e.second_half);
     EXPECT_GT(e.dissipated_share, 0.8);
-    EXPECT_LT(e.vs_total, 1e-12);  // measured 8.4e-14
+    EXPECT_LT(e.vs_total, 1e-12);  // measured 8.3e-14
   }
   {
     const double limit = 2 * std::sqrt(s.model().properties.inertia[1] / s.tension());
