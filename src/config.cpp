@@ -1368,6 +1368,18 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
   if (cfg.string && (synth || audio.present())) {
     if (!excitation.present()) fail(ctx->source, "missing table [excitation] (what sets the string in motion)");
     cfg.excitation = read_excitation(excitation, ctx->source);
+    // [initial]'s velocities apply only where the run starts from them: not
+    // to modal synthesis (its initial state is the excitation's) and not to
+    // a string released from its static shape (at rest by definition).
+    const std::initializer_list<const char*> motion = {"velocity", "angular_velocity", "about",
+                                                       "twists", "mode_velocity"};
+    if (synth)
+      top.table("initial").forbid(motion, "is not used by `liebeam synth` (modal synthesis starts "
+                                          "from [excitation]; [initial] is for `liebeam simulate`)");
+    else if (cfg.excitation->type == Excitation::Type::kPluck &&
+             cfg.excitation->pluck == Excitation::PluckShape::kRelease)
+      top.table("initial").forbid(motion, "cannot be combined with excitation.pluck = \"release\" "
+                                          "(the string is released at rest from its static shape)");
     cfg.losses = read_losses(losses);
     cfg.audio = read_audio(audio);
   } else if (excitation.present() || losses.present()) {

@@ -141,7 +141,7 @@ constexpr ConfigKey kKeys[] = {
     numbers("loads.times", "", "Profile times [s]."),
     numbers("loads.values", "", "table: profile values."),
     // ---------------------------------------------------------------- [initial]
-    table("initial", "Initial state (default: the reference at rest)."),
+    table("initial", "Initial state (default: the reference at rest). Its velocities are for `liebeam simulate`: an error with `liebeam synth` and with a string plucked by release (both start from [excitation])."),
     vector("initial.velocity", "[0, 0, 0]", "Uniform spatial velocity of every section's centre [m/s]."),
     vector("initial.angular_velocity", "[0, 0, 0]", "Uniform spatial angular velocity of every section about its centre [rad/s]; with about, of the whole beam."),
     vector("initial.about", "", "A point [m]: the whole beam turns rigidly about it at angular_velocity, every node moving at velocity + ω × (r − about) (not with twists)."),

@@ -288,5 +288,33 @@ TEST(AudioConfig, BadInputNamesTheCulprit) {
             std::string::npos);
 }
 
+// [initial]'s velocities are refused where nothing would use them (modal
+// synthesis; a release from the static shape, at rest by definition) and
+// kept where the run starts from them (a struck string in simulate).
+TEST(AudioConfig, InitialVelocitiesOnlyWhereTheRunStartsFromThem) {
+  const std::string strike = kString + "[excitation]\ntype = \"strike\"\n[audio]\n";
+  const std::string release = kString + "[excitation]\ntype = \"pluck\"\n[audio]\n";
+  std::string twists = "initial.twists=[";
+  for (int a = 0; a <= 20; ++a) twists += std::string(a ? ", " : "") + "[0.0, 0.0, 0.0, 0.0, 0.1, 0.0]";
+  const std::vector<std::string> sets[] = {{"initial.velocity=[0.0, 0.1, 0.0]"},
+                                           {"initial.angular_velocity=[0.0, 0.0, 1.0]"},
+                                           {"initial.mode_velocity={mode=1, amplitude=0.1}"},
+                                           {twists + "]"}};
+  for (const auto& set : sets) {
+    const std::string key = set[0].substr(0, set[0].find('='));
+    const std::string synth = error_of(strike, ConfigUse::kSynth, set);
+    EXPECT_NE(synth.find("'" + key + "' is not used by `liebeam synth`"), std::string::npos)
+        << key << ": " << synth;
+    const std::string pluck = error_of(release, ConfigUse::kSimulate, set);
+    EXPECT_NE(pluck.find("'" + key + "' cannot be combined with excitation.pluck = \"release\""),
+              std::string::npos)
+        << key << ": " << pluck;
+  }
+  const auto cfg = parse_config(strike, "s.toml", {"initial.velocity=[0.0, 0.1, 0.0]"});
+  EXPECT_EQ(cfg.initial.velocity, Vector3(0, 0.1, 0));
+  EXPECT_EQ(error_of(release, ConfigUse::kSimulate), "");
+  EXPECT_EQ(error_of(strike, ConfigUse::kSynth), "");
+}
+
 }  // namespace
 }  // namespace liebeam

@@ -208,7 +208,8 @@ std::vector<Base> bases() {
   bases.push_back({kString, ConfigUse::kSynth, {"excitation.type=pluck", "excitation.pluck=pulse"}});
   bases.push_back({kString, ConfigUse::kSynth, {"excitation.type=pluck"}});
   bases.push_back({kString, ConfigUse::kSynth, {"audio.normalize=false"}});
-  bases.push_back({kString, ConfigUse::kSynth, {"initial.mode_velocity={mode=1, amplitude=0.1}"}});
+  bases.push_back({kString + "[audio]\n", ConfigUse::kSimulate,
+                   {"initial.mode_velocity={mode=1, amplitude=0.1}"}});
   const auto with = [](std::string text, const std::string& from, const std::string& to) {
     text.replace(text.find(from), from.size(), to);
     return text;
