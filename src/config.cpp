@@ -1037,13 +1037,19 @@ Load read_load(const View& load, int nodes) {
   return l;
 }
 
-InitialConditions read_initial(const View& initial, const ReferenceShape& shape) {
+/// `placed`: the initial poses when the model sets them ([string]: the
+/// stretched line, paper eq. 19), empty otherwise; velocities that depend on
+/// position (about) are formed at the initial poses, not at the reference.
+InitialConditions read_initial(const View& initial, const ReferenceShape& shape,
+                               const std::vector<Se3>& placed) {
   const int nodes = static_cast<int>(shape.poses.size());
   InitialConditions ic;
+  ic.poses = placed;
   // stretch = α: r_a = r_0 + (1 + α)(G_a.r − r_0), R_a = G_a.R.
   if (const auto alpha = initial.opt_number("stretch")) {
     if (!(*alpha > -1)) initial.violates("stretch", "stretch > -1");
     const Vector3 r0 = shape.poses.front().r;
+    ic.poses.clear();
     for (const Se3& g : shape.poses) ic.poses.emplace_back(g.R, r0 + (1 + *alpha) * (g.r - r0));
   }
   if (initial.has("twists")) {
@@ -1347,12 +1353,11 @@ SimulationConfig build(const toml::table& root, Context* ctx) {
   for (const View& load : top.tables("loads")) cfg.model.loads.push_back(read_load(load, nodes));
   top.find("loads");
 
-  cfg.initial = read_initial(top.table("initial"), cfg.model.reference);
-  if (cfg.string) {  // paper eq. 19: r = (1+α) X E₁, R = I
-    cfg.initial.poses.clear();
+  std::vector<Se3> placed;
+  if (cfg.string)  // paper eq. 19: r = (1+α) X E₁, R = I
     for (const Se3& G : cfg.model.reference.poses)
-      cfg.initial.poses.emplace_back(G.R, (1 + cfg.string->stretch) * G.r);
-  }
+      placed.emplace_back(G.R, (1 + cfg.string->stretch) * G.r);
+  cfg.initial = read_initial(top.table("initial"), cfg.model.reference, placed);
   const View integrator = top.table("integrator");
   const bool simulate = ctx->use == ConfigUse::kSimulate;
   // Sound: [excitation], [losses], [audio] need a [string]. With [audio],

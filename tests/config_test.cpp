@@ -318,6 +318,44 @@ TEST(ConfigValues, RigidRotationAboutAPoint) {
                   "cannot be combined with initial.twists");
 }
 
+// A prestressed [string] starts on its stretched line (paper eq. 19): a
+// rigid rotation about a point is a rigid motion of those poses,
+// ṙ_b − ṙ_a = ω × (r_b − r_a) for every element (at the unstretched
+// reference instead, the velocities would miss by the stretch α = T/EA,
+// 3e-3 here, and the string would start with a strain rate).
+TEST(ConfigValues, RigidRotationOfAStretchedStringIsRigidAtItsInitialPoses) {
+  const std::string text = R"([string]
+length = 0.62
+elements = 10
+diameter = 1e-3
+density = 7850.0
+young = 2e11
+poisson = 0.3
+tension = 670.0
+
+[initial]
+angular_velocity = [0.0, 0.0, 2.0]
+about = [0.31, 0.0, 0.0]
+
+[integrator]
+duration = 1e-3
+)";
+  const SimulationConfig c = parse_config(text, kSource);
+  ASSERT_TRUE(c.string);
+  ASSERT_GT(c.string->stretch, 1e-3);
+  const std::vector<Se3>& g = c.initial.poses;
+  ASSERT_EQ(g.size(), 11u);
+  EXPECT_NEAR(g.back().r.x(), 0.62, 1e-12);  // the stretched line
+  const std::vector<Vector6> xi = c.initial.twists(g);
+  const Vector3 w(0, 0, 2);
+  for (std::size_t a = 0; a + 1 < g.size(); ++a) {
+    const Vector3 va = g[a].R * linear(xi[a]), vb = g[a + 1].R * linear(xi[a + 1]);
+    const Vector3 expected = w.cross(g[a + 1].r - g[a].r);
+    EXPECT_LT((vb - va - expected).norm(), 1e-12 * expected.norm()) << "element " << a;
+    EXPECT_LT((g[a].R * angular(xi[a]) - w).norm(), 1e-15);
+  }
+}
+
 // ------------------------------------------------------------------ overrides
 
 TEST(ConfigOverrides, ValuesAreTomlOrBareStrings) {
