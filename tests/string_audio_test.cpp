@@ -345,6 +345,21 @@ TEST(Losses, PhysicalRefusedForTheNonlinearString) {
   }
 }
 
+// One element between two pins has no node that can move: refused by the
+// library (the config's string.elements bound says the same), not run as a
+// silent file.
+TEST(NonlinearStringSetup, OneElementIsRefused) {
+  SimulationConfig cfg = parse_config(c4_toml(2, kStrike), "<test>");
+  cfg.model.reference =
+      ReferenceShape::straight(Vector3::Zero(), Vector3::UnitX(), cfg.model.reference.length(), 1);
+  try {
+    make_nonlinear_string(cfg);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 2 elements"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Losses, ExplicitViscosityTooLargeForTheStepIsRefused) {
   const SimulationConfig cfg =
       parse_config(c4_toml(400, kStrike, "model = \"decay\"\nb1 = 0\nb2 = 0.5"), "<test>");
