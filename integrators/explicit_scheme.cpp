@@ -6,6 +6,7 @@
 #include <ceres/tiny_solver.h>
 
 #include "integrators/driven_pin.hpp"
+#include "integrators/load_work.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -1103,16 +1104,7 @@ StepStatus ExplicitScheme<Map>::do_step(double) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - solve_start).count();
   // External work, trapezoidal in the load along the discrete path.
   work_prev_ = work_;
-  if (d.has_loads()) {
-    d.spatial_loads(t + dt, load_next_);
-    for (int a = 0; a <= N; ++a) {
-      const Vector6& next = load_next_[a];
-      const Vector6 mean = 0.5 * (load_[a] + next);
-      const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
-      work_ += linear(mean).dot(g_next_[a].r - g_[a].r) + angular(mean).dot(g_[a].R * theta);
-      load_[a] = next;
-    }
-  }
+  work_ += detail::trapezoidal_load_work(d, t + dt, g_, g_next_, &load_, &load_next_);
   std::swap(g_, g_next_);
   std::swap(xi_, xi_next_);
   std::swap(pi_minus_, pi_next_);

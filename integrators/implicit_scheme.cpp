@@ -11,6 +11,7 @@
 #include <type_traits>
 
 #include "integrators/driven_pin.hpp"
+#include "integrators/load_work.hpp"
 #include "integrators/explicit_scheme.hpp"
 
 namespace liebeam {
@@ -468,16 +469,7 @@ StepStatus ImplicitScheme<Map>::do_step(double h) {
   dissipated_ += D;
   // External work, trapezoidal in the load along the discrete path.
   work_prev_ = work_;
-  if (d.has_loads()) {
-    d.spatial_loads(t + dt, load_next_);
-    for (int a = 0; a < n; ++a) {
-      const Vector6& next = load_next_[a];
-      const Vector6 mean = 0.5 * (load_[a] + next);
-      const Vector3 theta = so3_log<double>(Matrix3(g_[a].R.transpose() * g_next_[a].R));
-      work_ += linear(mean).dot(g_next_[a].r - g_[a].r) + angular(mean).dot(g_[a].R * theta);
-      load_[a] = next;
-    }
-  }
+  work_ += detail::trapezoidal_load_work(d, t + dt, g_, g_next_, &load_, &load_next_);
   std::swap(g_, g_next_);
   for (int a = 0; a < n; ++a) xi_[a] = unknown_[a];
   potential_ = V;
