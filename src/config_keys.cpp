@@ -180,7 +180,7 @@ constexpr ConfigKey kKeys[] = {
     // ---------------------------------------------------------------- [string]
     table("string", "A prestressed string pinned at both ends (Bensoam & Roze eq. 19), instead of [beam] and [boundary]: reference straight and unstretched, length L0 = L/(1+α) along E₁; initial poses r = (1+α) X E₁, R = I."),
     positive("string.length", "", "L [m] between the pins (stretched)."),
-    integer("string.elements", "", "Element count: at least 2 (with both ends pinned, one element has no node that can move); at most 1e5 (memory), `liebeam static` and `modes` at most 1000 (their matrices are dense).", 2, 1e5),
+    integer("string.elements", "", "Element count: at least 2 (with both ends pinned, one element has no node that can translate); at most 1e5 (memory), `liebeam static` and `modes` at most 1000 (their matrices are dense).", 2, 1e5),
     positive("string.diameter", "", "Round section of the unstretched reference [m] (or [string.section])."),
     positive("string.density", "", "ρ [kg/m³]."),
     positive("string.young", "", "E [Pa]."),

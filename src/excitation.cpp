@@ -78,7 +78,8 @@ NonlinearString make_nonlinear_string(const BeamModel& model, const InitialCondi
   const int N = s.model.elements();
   if (N < 2)
     invalid("a nonlinear string needs at least 2 elements (it has " + std::to_string(N) +
-            "): with both ends pinned, one element has no node to strike, pluck or hear");
+            "): with both ends pinned, one element has no node that can translate, to "
+            "strike, pluck or hear");
   const double alpha = string.stretch;
   s.length = string.length;
   s.tension = string.tension;

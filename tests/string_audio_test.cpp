@@ -345,7 +345,7 @@ TEST(Losses, PhysicalRefusedForTheNonlinearString) {
   }
 }
 
-// One element between two pins has no node that can move: refused by the
+// One element between two pins has no node that can translate: refused by the
 // library (the config's string.elements bound says the same), not run as a
 // silent file.
 TEST(NonlinearStringSetup, OneElementIsRefused) {
