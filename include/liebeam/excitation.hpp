@@ -204,7 +204,6 @@ class AudioRecorder final : public Observer {
   std::vector<std::vector<double>> channels_;
   std::vector<double> sum_;
   int count_ = 0;
-  std::vector<Vector6> eta_;  // scratch: strain of the last element
   std::unique_ptr<WavStream> stream_;
   double stream_scale_ = 0;  ///< 0 until the first flush with a signal
 };
