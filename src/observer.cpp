@@ -169,6 +169,12 @@ void step_loop(Integrator& integrator, const RunOptions& options,
   const std::clock_t cpu_start = std::clock();
   auto next_report = start + std::chrono::duration<double>(options.progress_interval);
   auto next_flush = start + std::chrono::duration<double>(options.flush_interval);
+  // The clock is read every `stride` steps: doubled (up to 64) while reads
+  // come less than 1 ms apart, halved (down to 1) when more than 10 ms, so
+  // that a microsecond step does not pay for the clock and a second-long
+  // one is flushed and reported on time, not 64 steps late.
+  long stride = 1, countdown = 1;
+  auto last_read = start;
   for (long k = integrator.steps(); k < result->planned_steps && !stop; ++k) {
     if (options.stop_signal && *options.stop_signal) {
       result->interrupted_by = *options.stop_signal;
@@ -196,8 +202,13 @@ void step_loop(Integrator& integrator, const RunOptions& options,
       const bool checkpoint =
           options.checkpoint_every > 0 && result->steps % options.checkpoint_every == 0 &&
           options.checkpoint;
-      if ((k & 63) == 0 || checkpoint) {
+      if (--countdown == 0 || checkpoint) {
         const auto now = Clock::now();
+        const auto since = now - last_read;
+        if (since < std::chrono::milliseconds(1) && stride < 64) stride *= 2;
+        else if (since > std::chrono::milliseconds(10) && stride > 1) stride /= 2;
+        last_read = now;
+        countdown = stride;
         if (options.progress && now >= next_report) {
           options.progress(result->steps, result->planned_steps,
                            std::chrono::duration<double>(now - start).count());
